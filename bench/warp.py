@@ -236,19 +236,24 @@ def rows_for(img, H, rows, cols):
             out[f"parvo {f}"] = (lambda f=f: parvo.warp_perspective(img, H, (rows, cols), filter=f),
                                  "parvo.warp_perspective, sRGB decoded (srgb=None)")
     d = parvo.warp.DEFAULT_FILTER
-    out[f"parvo {d} srgb=False"] = (lambda: parvo.warp_perspective(img, H, (rows, cols), filter=d, srgb=False),
-                                    "filters the stored sRGB values, as cv2 does")
+    for f in dict.fromkeys(("bilinear", d)):
+        out[f"parvo {f} srgb=False"] = (lambda f=f: parvo.warp_perspective(img, H, (rows, cols), filter=f, srgb=False),
+                                        "filters the stored sRGB values, as cv2 does")
     tex = {}
 
     def warm(f):
         if "t" not in tex:
             tex["t"] = parvo.Texture(img, srgb=True)
         return parvo.warp_perspective(tex["t"], H, (rows, cols), filter=f)
-    for f in ("bilinear", d):
-        out[f"parvo {f} (prebuilt Texture)"] = (lambda f=f: warm(f),
-                                                "the texture and its pyramid built once, outside the timing")
+    for f in dict.fromkeys(("bilinear", "aniso", "ewa", d)):
+        if f in parvo.FILTERS:
+            out[f"parvo {f} (prebuilt Texture)"] = (lambda f=f: warm(f),
+                                                    "the texture and its pyramid built once, outside the timing")
     out["parvo Texture build"] = (lambda: (parvo.Texture(img, srgb=True), None)[1],
-                                  "parvo.Texture(img, srgb=True): the pyramid alone (no image)")
+                                  "parvo.Texture(img, srgb=True): level 0 and the pyramid (no image)")
+    out["parvo Texture build mipmaps=False"] = (lambda: (parvo.Texture(img, srgb=True, mipmaps=False), None)[1],
+                                                "parvo.Texture(img, srgb=True, mipmaps=False): level 0 only, as the "
+                                                "warps build it for point filters / magnification")
     return out, skipped
 
 
@@ -419,6 +424,12 @@ def main(argv=None):
             / base["median_s"],
             "bilinear_time_ratio_target": 1.0,
         }
+        if "parvo bilinear srgb=False" in results:
+            targets["bilinear_srgb_false_time_ratio"] = results["parvo bilinear srgb=False"]["median_s"] / base["median_s"]
+        for f in ("aniso", "ewa"):
+            if f"parvo {f}" in results:
+                targets[f"{f}_minified_gain_db"] = results[f"parvo {f}"]["psnr_minified_db"] - base["psnr_minified_db"]
+                targets[f"{f}_time_ratio"] = results[f"parvo {f}"]["median_s"] / base["median_s"]
         for k, v in targets.items():
             if isinstance(v, float):
                 print(f"  {k}: {v:.2f}")
@@ -484,7 +495,13 @@ def write_md(path, doc):
               f"INTER_LINEAR in the minified region (target +6), at {t['default_time_ratio']:.1f}x its time "
               f"({t['default_time_ratio_prebuilt_texture']:.1f}x with a prebuilt Texture; target <= 3x)",
               f"- parvo bilinear: {t['bilinear_time_ratio']:.1f}x cv2 INTER_LINEAR's time "
-              f"({t['bilinear_time_ratio_prebuilt_texture']:.1f}x with a prebuilt Texture; target <= 1.0x)"]
+              f"({t['bilinear_time_ratio_prebuilt_texture']:.1f}x with a prebuilt Texture; target <= 1.0x)"
+              + (f"; {t['bilinear_srgb_false_time_ratio']:.1f}x with srgb=False (no sRGB decode/encode, as cv2)"
+                 if "bilinear_srgb_false_time_ratio" in t else "")]
+        for f in ("aniso", "ewa"):
+            if f"{f}_minified_gain_db" in t:
+                L.append(f"- `{f}`: {t[f + '_minified_gain_db']:+.2f} dB over cv2 INTER_LINEAR in the minified region "
+                         f"at {t[f + '_time_ratio']:.1f}x its time")
     if doc["skipped"]:
         L += ["", "Skipped: " + "; ".join(f"{k} ({v})" for k, v in doc["skipped"].items())]
     tmp = path + ".tmp"

@@ -18,6 +18,7 @@ from . import _parvo, scenes
 from ._texture import FILTERS, MIP_FILTERS, WRAPS, Texture
 from .raster import (CULL_MODES, DERIVATIVES, RENDER_MODES, SCENES, Camera, GBuffer, Scene, Surface, default_texture,
                      rasterize, render, to_srgb8)
+from .raster import SCENE_FILE_FORMATS, SceneFile, load_scene
 from . import warp
 from .warp import remap, warp_affine, warp_perspective
 
@@ -60,4 +61,5 @@ def _bench_native(texture: Texture, uv: npt.ArrayLike, duv_dx: Optional[npt.Arra
 __all__ = ["Texture", "FILTERS", "WRAPS", "MIP_FILTERS", "procedural_texture", "scenes", "__version__"]
 __all__ += ["Camera", "GBuffer", "Scene", "Surface", "rasterize", "render", "to_srgb8", "default_texture",
             "RENDER_MODES", "DERIVATIVES", "CULL_MODES", "SCENES"]
+__all__ += ["load_scene", "SceneFile", "SCENE_FILE_FORMATS"]
 __all__ += ["warp", "remap", "warp_perspective", "warp_affine"]

@@ -1,10 +1,19 @@
-"""`parvo` command: python -m parvo ... (placeholder until the CLI is bound)."""
+"""`parvo` command: the Rust CLI (render, compare, mips, ...), plus
+`parvo lecture`, which is Python (parvo.lecture)."""
 import sys
+from typing import List, Optional
 
 
-def main() -> int:
+def main(argv: Optional[List[str]] = None) -> int:
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args and args[0] == "lecture":
+        from .lecture.cli import main as lecture_main
+        return lecture_main(args[1:])
     from . import _parvo
-    return int(_parvo.cli_main(["parvo", *sys.argv[1:]]))
+    rc = int(_parvo.cli_main(["parvo", *args]))
+    if args and args[0] in ("-h", "--help", "help") and len(args) == 1:
+        print("\nAlso: parvo lecture --out DIR   every figure of the lecture, recomputed (parvo lecture --help)")
+    return rc
 
 
 if __name__ == "__main__":

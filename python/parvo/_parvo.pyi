@@ -1,6 +1,7 @@
 """Type stubs of the compiled extension (checked in CI by mypy.stubtest)."""
 
-from typing import Dict, Optional, Tuple
+import os
+from typing import Any, Dict, Optional, Tuple, Union
 
 from typing_extensions import final
 
@@ -15,13 +16,21 @@ __version__: str
 @final
 class TextureCore:
     @staticmethod
-    def from_u8(array: npt.NDArray[np.uint8], srgb: bool, mip_filter: str, max_texels: int) -> TextureCore: ...
+    def from_u8(
+        array: npt.NDArray[np.uint8], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
+    ) -> TextureCore: ...
     @staticmethod
-    def from_u16(array: npt.NDArray[np.uint16], srgb: bool, mip_filter: str, max_texels: int) -> TextureCore: ...
+    def from_u16(
+        array: npt.NDArray[np.uint16], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
+    ) -> TextureCore: ...
     @staticmethod
-    def from_f32(array: npt.NDArray[np.float32], srgb: bool, mip_filter: str, max_texels: int) -> TextureCore: ...
+    def from_f32(
+        array: npt.NDArray[np.float32], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
+    ) -> TextureCore: ...
     @staticmethod
-    def open(path: str, srgb: Optional[bool], mip_filter: str, max_texels: int) -> TextureCore: ...
+    def open(
+        path: str, srgb: Optional[bool], mip_filter: str, max_texels: int, mipmaps: bool = True
+    ) -> TextureCore: ...
     @property
     def width(self) -> int: ...
     @property
@@ -60,6 +69,42 @@ class TextureCore:
     def footprint_axes(
         self, duv_dx: npt.NDArray[np.float32], duv_dy: npt.NDArray[np.float32]
     ) -> npt.NDArray[np.float32]: ...
+    def warp_projective(
+        self,
+        map: list[list[float]],
+        rows: int,
+        cols: int,
+        side: float,
+        filter: str,
+        wrap_u: str,
+        wrap_v: str,
+        border: Tuple[float, float, float, float],
+        cval: Tuple[float, float, float, float],
+        derivatives: bool,
+        ewa_magnify_bilinear: bool,
+        out: npt.NDArray[np.generic],
+        scale: float = 1.0,
+        max_aniso: int = 16,
+        spp: int = 16,
+        probe_density: float = 1.0,
+    ) -> Dict[str, float]: ...
+    def remap_encoded(
+        self,
+        uv: npt.NDArray[np.float32],
+        duv_dx: Optional[npt.NDArray[np.float32]],
+        duv_dy: Optional[npt.NDArray[np.float32]],
+        filter: str,
+        wrap_u: str,
+        wrap_v: str,
+        border: Tuple[float, float, float, float],
+        cval: Tuple[float, float, float, float],
+        ewa_magnify_bilinear: bool,
+        out: npt.NDArray[np.generic],
+        scale: float = 1.0,
+        max_aniso: int = 16,
+        spp: int = 16,
+        probe_density: float = 1.0,
+    ) -> Dict[str, float]: ...
     def lod(
         self,
         duv_dx: npt.NDArray[np.float32],
@@ -206,3 +251,13 @@ def surface_mesh(
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32], npt.NDArray[np.float64], npt.NDArray[np.float32]]: ...
 def encode_srgb8(values: npt.NDArray[np.float32], channels: int) -> npt.NDArray[np.uint8]: ...
 def default_texture() -> TextureCore: ...
+def load_scene_file(
+    path: Union[str, os.PathLike[str]],
+    allow_outside: bool = False,
+    max_triangles: Optional[int] = None,
+    max_textures: Optional[int] = None,
+    max_total_texels: Optional[int] = None,
+    max_file_bytes: Optional[int] = None,
+    max_texels: Optional[int] = None,
+) -> Tuple[SceneCore, Dict[str, Any]]: ...
+def _bench_load_scene(path: Union[str, os.PathLike[str]], repeats: int = 1) -> float: ...

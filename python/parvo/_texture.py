@@ -121,6 +121,18 @@ class Texture:
         storage clamps to [0, 1]).
     max_texels : int, optional
         Refuse level-0 images with more texels than this (default 2**28).
+    mipmaps : bool, optional
+        True (default): build the whole pyramid down to 1 x 1. False: store
+        level 0 only (no pyramid is built: less time and memory for textures
+        that are only magnified); ``level_count`` is then 1 and every filter
+        that reads mip levels reads level 0, as it does for footprints of at
+        most one texel: ``trilinear`` and the other mip filters are then
+        ``bilinear`` (or ``nearest``) and ``level=`` clamps to 0; ``aniso``
+        takes its bilinear probes on level 0, so it aliases where a
+        footprint's minor axis is above one texel; ``sat`` (level 0 by design)
+        and ``ewa`` still average over the whole footprint on level 0, ewa at a
+        cost that grows with the footprint's area (no coarser level to move
+        to: about 70,000 texel reads per sample for a 100-texel footprint).
 
     Notes
     -----
@@ -135,7 +147,7 @@ class Texture:
     _grey2d: bool
 
     def __init__(self, array: Any, srgb: bool = False, *, mip_filter: str = "box",
-                 max_texels: int = DEFAULT_MAX_TEXELS) -> None:
+                 max_texels: int = DEFAULT_MAX_TEXELS, mipmaps: bool = True) -> None:
         arr = np.asarray(array)
         if arr.dtype == np.float64:
             arr = arr.astype(np.float32)
@@ -155,13 +167,15 @@ class Texture:
         _check_name("mip_filter", mip_filter, MIP_FILTERS)
         if not isinstance(srgb, (bool, np.bool_)):
             raise TypeError(f"srgb: expected True or False, got {type(srgb).__name__}")
+        _check_bool("mipmaps", mipmaps)
         ctor = getattr(_parvo.TextureCore, _DTYPES[arr.dtype])
-        self._core = ctor(np.ascontiguousarray(arr), bool(srgb), mip_filter, _max_texels(max_texels))
+        self._core = ctor(np.ascontiguousarray(arr), bool(srgb), mip_filter, _max_texels(max_texels),
+                          mipmaps=bool(mipmaps))
         self._grey2d = grey2d
 
     @classmethod
     def open(cls, path: Union[str, "os.PathLike[str]"], srgb: Optional[bool] = None, *,
-             mip_filter: str = "box", max_texels: int = DEFAULT_MAX_TEXELS) -> "Texture":
+             mip_filter: str = "box", max_texels: int = DEFAULT_MAX_TEXELS, mipmaps: bool = True) -> "Texture":
         """Load an image file (PNG, JPEG, and whatever the Rust ``image`` crate reads).
 
         Parameters
@@ -170,6 +184,8 @@ class Texture:
             The image file.
         srgb : bool or None, optional
             None (default): 8-bit files are sRGB, 16-bit and float files linear.
+        mipmaps : bool, optional
+            False: level 0 only, as for the constructor.
 
         Raises
         ------
@@ -180,9 +196,10 @@ class Texture:
         _check_name("mip_filter", mip_filter, MIP_FILTERS)
         if srgb is not None and not isinstance(srgb, (bool, np.bool_)):
             raise TypeError(f"srgb: expected None, True or False, got {type(srgb).__name__}")
+        _check_bool("mipmaps", mipmaps)
         self = cls.__new__(cls)
         self._core = _parvo.TextureCore.open(os.fspath(path), None if srgb is None else bool(srgb), mip_filter,
-                                             _max_texels(max_texels))
+                                             _max_texels(max_texels), mipmaps=bool(mipmaps))
         self._grey2d = False
         return self
 
@@ -285,9 +302,9 @@ class Texture:
         probe_density : float
             ``aniso``, ``aniso-ellipse``: probes per probe width along the major
             axis, 1..4 (default 1): the one knob that trades cost for quality.
-            1 is the EXT_texture_filter_anisotropic spacing for ``aniso``; 2
-            doubles the probes (and texel reads) of anisotropic footprints and
-            keeps their level, so they overlap instead of just touching.
+            1 is the EXT_texture_filter_anisotropic scheme for ``aniso``; above
+            1, ``aniso`` switches to parvo's dense scheme on the true footprint
+            (see Notes): more probes per footprint, overlapping.
         stats : bool
             Also return the cost counters.
         out : ndarray, optional
@@ -319,7 +336,11 @@ class Texture:
           |duv_dx|, |duv_dy|; N = min(ceil(Pmax / Pmin), max_aniso); N
           trilinear probes at lambda' = log2(Pmax / N) + lod_bias (clamped),
           at offsets (i / (N + 1) - 1/2) times the major derivative, averaged.
-          With ``probe_density`` d: ceil(d N) probes on the same lambda'.
+          With ``probe_density`` d > 1 (and max_aniso > 1), the dense scheme:
+          smax >= smin the singular values of J, r = min(smax / smin, max_aniso),
+          ceil(d r) trilinear probes at log2(smax / r) + 1/8 (+ lod_bias,
+          clamped), at the midpoints of ceil(d r) equal parts of the major
+          axis (smax long, the first singular vector), averaged.
         * ``aniso-ellipse``: trilinear probes along the major axis of the true
           footprint ellipse (the singular vectors of J, see
           :meth:`footprint_axes`), at the level of the minor axis (widened to
@@ -470,6 +491,11 @@ def _level_index(k: Any, count: int) -> int:
     if not 0 <= int(k) < count:
         raise ValueError(f"k: level {k} out of range; this texture has levels 0..{count - 1}")
     return int(k)
+
+
+def _check_bool(name: str, value: Any) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected True or False, got {type(value).__name__}")
 
 
 def _max_texels(m: Any) -> int:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
@@ -377,6 +378,189 @@ class Scene:
                 f"{self.material_count} materials, {self.texture_count} textures)")
 
 
+SCENE_FILE_FORMATS: Tuple[str, ...] = ("obj", "gltf", "glb", "x3d")
+"""Formats ``load_scene`` reads (``SceneFile.format``)."""
+
+
+def _file_camera(d: Dict[str, Any], width: int, height: int) -> Camera:
+    """A file camera (the info dict from Rust) for a ``width`` x ``height`` viewport."""
+    cam = Camera._from_core(d["camera"])  # made for a landscape viewport
+    if d["projection"] == "perspective" and d["fov_axis"] == "smaller" and width < height:
+        # X3D: fieldOfView spans the smaller side; in portrait that is the width.
+        t = math.tan(math.radians(float(d["fov_deg"])) / 2) * height / width
+        cam = cam.replace(fov=min(math.degrees(2 * math.atan(t)), 179.0))
+    return cam
+
+
+class SceneFile(Scene):
+    """A scene read from a file by ``parvo.load_scene``: a ``parvo.Scene``
+    (meshes, materials, textures with the file's sampler state) plus what the
+    file says about itself.
+
+    ``camera`` is what ``render`` / ``rasterize`` use without ``camera=``: the
+    file's own camera (``file_camera``; glTF camera, X3D Viewpoint) when it has
+    one, else ``framing_camera`` (60 degrees, framing the bounds from the
+    front, a little above). X3D's field of view spans the *smaller* viewport
+    side, so for portrait viewports ``camera_for(width, height)`` gives the
+    right one (``render`` and ``rasterize`` apply it themselves).
+    """
+
+    __slots__ = ("_info",)
+    _info: Dict[str, Any]
+
+    @classmethod
+    def _from_core(cls, core: Any, info: Dict[str, Any]) -> "SceneFile":
+        s = cls.__new__(cls)
+        s._core = core
+        s._info = info
+        return s
+
+    def copy(self) -> "SceneFile":
+        return SceneFile._from_core(self._core.copy(), dict(self._info))
+
+    @property
+    def camera(self) -> Camera:
+        """The camera ``render`` / ``rasterize`` use without ``camera=``: the
+        file's, else the framing one (for a landscape viewport), or the one
+        assigned here."""
+        return Camera._from_core(self._core.camera)
+
+    @camera.setter
+    def camera(self, camera: Camera) -> None:
+        if not isinstance(camera, Camera):
+            raise TypeError(f"camera: expected a parvo.Camera, got {type(camera).__name__}")
+        self._core.set_camera(camera._to_core())
+        self._info["camera_assigned"] = True
+
+    @property
+    def format(self) -> str:
+        """``"obj"``, ``"gltf"``, ``"glb"`` or ``"x3d"``."""
+        return str(self._info["format"])
+
+    @property
+    def source(self) -> str:
+        """The scene file's path, as given."""
+        return str(self._info["source"])
+
+    @property
+    def file_cameras(self) -> Tuple[Camera, ...]:
+        """Every camera of the file (glTF cameras, X3D Viewpoints) in file order, for a landscape viewport."""
+        return tuple(Camera._from_core(d["camera"]) for d in self._info["cameras"])
+
+    @property
+    def file_camera(self) -> Optional[Camera]:
+        """The file's own (first) camera, or None when the file has none."""
+        cams = self._info["cameras"]
+        return Camera._from_core(cams[0]["camera"]) if cams else None
+
+    @property
+    def framing_camera(self) -> Camera:
+        """A camera that frames the scene's bounds (60 degrees, from +z, a little above)."""
+        return Camera._from_core(self._info["framing"]["camera"])
+
+    def camera_for(self, width: int, height: int) -> Camera:
+        """The default camera (file's, else framing) for a ``width`` x ``height`` viewport."""
+        w, h = _size(width, height)
+        cams = self._info["cameras"]
+        return _file_camera(cams[0] if cams else self._info["framing"], w, h)
+
+    @property
+    def bounds(self) -> Optional[Tuple[Vec3, Vec3]]:
+        """World-space bounding box (min, max), None without triangles."""
+        b = self._info["bounds"]
+        return None if b is None else (tuple(float(x) for x in b[0]), tuple(float(x) for x in b[1]))  # type: ignore[return-value]
+
+    @property
+    def textures(self) -> Tuple[Dict[str, Any], ...]:
+        """One dict per texture: name, source (file, or FILE#images[k]), width, height, channels, srgb."""
+        return tuple(dict(t) for t in self._info["textures"])
+
+    @property
+    def texture_sizes(self) -> Tuple[Tuple[int, int], ...]:
+        """(width, height) of each texture's level 0."""
+        return tuple((int(t["width"]), int(t["height"])) for t in self._info["textures"])
+
+    @property
+    def warnings(self) -> Tuple[str, ...]:
+        """What the loader read but did not use, or patched."""
+        return tuple(self._info["warnings"])
+
+    @property
+    def load_seconds(self) -> float:
+        """Wall time of the load: reading, decoding, mip pyramids, meshes."""
+        return float(self._info["read_seconds"]) + float(self._info["convert_seconds"])
+
+    def __repr__(self) -> str:
+        return (f"SceneFile({self.source!r}, {self.format}: {self.mesh_count} meshes, {self.triangle_count} "
+                f"triangles, {self.texture_count} textures, "
+                f"{'own camera' if self._info['cameras'] else 'framing camera'})")
+
+
+def load_scene(path: Any, *, allow_outside: bool = False, max_triangles: Optional[int] = None,
+               max_textures: Optional[int] = None, max_total_texels: Optional[int] = None,
+               max_file_bytes: Optional[int] = None, max_texels: Optional[int] = None) -> SceneFile:
+    """Read a scene file: OBJ + MTL (``.obj``), glTF 2.0 (``.gltf``, ``.glb``) or X3D (XML, ``.x3d``).
+
+    Returns a ``parvo.SceneFile`` (a ``parvo.Scene``) for ``parvo.render`` /
+    ``parvo.rasterize``: world-space meshes (node transforms applied), uvs in
+    parvo's convention (v = 0 at the image's top row: OBJ's and X3D's v is
+    flipped once), linear base colours, base-colour textures with their mip
+    pyramids (sRGB for 8-bit images and always for glTF) and the file's
+    sampler state mapped to parvo's filters and wraps. ``scene.camera`` is the
+    file's camera, else a framing one; ``scene.file_camera`` is None when the
+    file has none. Facts: ``triangle_count``, ``texture_count``,
+    ``texture_sizes``, ``textures``, ``format``, ``bounds``, ``warnings``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The scene file. Texture, material-library and buffer paths inside it
+        are resolved relative to it.
+    allow_outside : bool
+        Let those paths lead outside the scene file's folder (absolute paths,
+        ``..``, symbolic links). Default False: such a path is a ValueError.
+    max_triangles, max_textures, max_total_texels, max_file_bytes, max_texels : int, optional
+        Limits (defaults: 50 million triangles, 1024 textures, 2**30 texels in
+        all, 1 GiB per file, 2**28 texels per image), checked before memory is
+        allocated for what a file declares.
+
+    Raises
+    ------
+    FileNotFoundError
+        The scene file or a file it names does not exist.
+    OSError
+        A file cannot be read.
+    ValueError
+        Malformed or hostile content (syntax errors, indices out of range,
+        non-finite coordinates, paths leaving the folder, sizes above the
+        limits, undecodable textures). The message names the file and the
+        line:column or the place in it, e.g. ``scene.obj:12:1: ...``.
+
+    Example: the Sponza atrium down the floor at a grazing angle (see
+    ``parvo.scenes.SPONZA_VIEW``)::
+
+        s = parvo.load_scene("../shared/assets/sponza/sponza.obj")
+        img = parvo.render(s, 1280, 720, camera=parvo.scenes.SPONZA_VIEW, filter="trilinear", mode="levels")
+    """
+    if not isinstance(path, (str, bytes)) and not hasattr(path, "__fspath__"):
+        raise TypeError(f"path: expected a str or os.PathLike, got {type(path).__name__}")
+    p = os.fsdecode(os.fspath(path))
+    if not isinstance(allow_outside, (bool, np.bool_)):
+        raise TypeError(f"allow_outside: expected True or False, got {type(allow_outside).__name__}")
+    lim = [None if v is None else _int(nm, v, 1, (1 << 63) - 1) for nm, v in (
+        ("max_triangles", max_triangles), ("max_textures", max_textures), ("max_total_texels", max_total_texels),
+        ("max_file_bytes", max_file_bytes), ("max_texels", max_texels))]
+    core, info = _parvo.load_scene_file(p, bool(allow_outside), *lim)
+    return SceneFile._from_core(core, info)
+
+
+def _default_camera(scene: Any, camera: Optional[Camera], w: int, h: int) -> Optional[Camera]:
+    # A file's camera depends on the viewport (X3D); an assigned one does not.
+    if camera is None and isinstance(scene, SceneFile) and not scene._info.get("camera_assigned"):
+        return scene.camera_for(w, h)
+    return camera
+
+
 def _scene(scene: Any) -> Any:
     if not isinstance(scene, Scene):
         raise TypeError(f"scene: expected a parvo.Scene (see parvo.scenes), got {type(scene).__name__}")
@@ -404,7 +588,7 @@ def rasterize(scene: Scene, width: int, height: int, *, camera: Optional[Camera]
     """
     core = _scene(scene)
     w, h = _size(width, height)
-    d = _parvo.rasterize_scene(core, w, h, _camera(camera), _deriv(derivatives),
+    d = _parvo.rasterize_scene(core, w, h, _camera(_default_camera(scene, camera, w, h)), _deriv(derivatives),
                                _check_name("cull", cull, CULL_MODES))
     f32, i32 = np.float32, np.int32
     return GBuffer(uv=np.asarray(d["uv"], f32), duv_dx=np.asarray(d["duv_dx"], f32),
@@ -476,7 +660,7 @@ def render(scene: Scene, width: int, height: int, *, filter: Optional[str] = "tr
     ma = None if max_aniso is None else _int("max_aniso", max_aniso, 1, 1 << 16)
     fs = None if filter_spp is None else _int("filter_spp", filter_spp, 1, 1 << 16)
     pd = None if probe_density is None else _finite("probe_density", probe_density)
-    img, info = _parvo.render_frame(core, w, h, _camera(camera), filter, mode, lv, n, _deriv(derivatives),
+    img, info = _parvo.render_frame(core, w, h, _camera(_default_camera(scene, camera, w, h)), filter, mode, lv, n, _deriv(derivatives),
                                     _check_name("cull", cull, CULL_MODES), wrap, _finite("lod_bias", lod_bias),
                                     bool(lambert), bool(legend), _int("seed", seed, 0, (1 << 64) - 1), ma, pd, fs)
     return (img, info) if stats else img
@@ -744,5 +928,5 @@ def _builtin_eval(kind: str, params: Tuple[float, ...], u: np.ndarray, v: np.nda
     return tuple(np.stack(x, axis=-1) for x in (p, du, dv))  # type: ignore[return-value]
 
 
-__all__ = ["Camera", "GBuffer", "Scene", "Surface", "rasterize", "render", "to_srgb8", "default_texture", "RENDER_MODES",
+__all__ = ["Camera", "GBuffer", "Scene", "SceneFile", "load_scene", "SCENE_FILE_FORMATS", "Surface", "rasterize", "render", "to_srgb8", "default_texture", "RENDER_MODES",
            "DERIVATIVES", "CULL_MODES", "SCENES"]

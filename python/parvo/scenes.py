@@ -28,7 +28,8 @@ from . import _parvo
 from ._texture import Texture
 from .raster import Camera, Scene, Surface
 
-__all__ = ["plane", "analytic_plane", "cylinder", "tunnel", "sphere", "torus", "builtin", "surface", "SCENES"]
+__all__ = ["plane", "analytic_plane", "cylinder", "tunnel", "sphere", "torus", "builtin", "surface", "SCENES",
+           "SPONZA_VIEW", "SPONZA_VIEW_HIGH", "load"]
 
 SCENES: Tuple[str, ...] = tuple(_parvo.SCENES)
 
@@ -144,3 +145,24 @@ def surface(s: Surface, nu: int = 128, nv: int = 64, *, texture: Optional[Textur
     if not isinstance(s, Surface):
         raise TypeError(f"s: expected a parvo.Surface, got {type(s).__name__}")
     return s.scene(nu, nv, texture=texture, uv_scale=uv_scale, camera=camera, **kw)
+
+
+# ---------------------------------------------------------------- scene files
+
+SPONZA_VIEW: Camera = Camera(eye=(-12.5, 1.2, 0.0), target=(10.0, 0.0, 0.0), fov=60.0, near=0.05)
+"""The Sponza atrium (``shared/assets/sponza/sponza.obj``, y up, the atrium
+along x, floor at y = 0) seen as in the lecture's figures: from the west end,
+1.2 units above the floor, looking down the floor at a grazing angle (3
+degrees down) between the two rows of columns. At 1280 x 720 with
+``mode="levels"`` (trilinear, quad derivatives) the floor runs from mip level
+0 at the bottom edge to levels 7-8 at the far end, one band per level, and
+the columns and arches recede through levels 1 to 6."""
+
+SPONZA_VIEW_HIGH: Camera = Camera(eye=(13.0, 1.6, -0.4), target=(-10.0, 0.4, 0.2), fov=60.0, near=0.05)
+"""The Sponza atrium from the east end, a little higher (the floor and both arcades)."""
+
+
+def load(path: Any, **kw: Any) -> Scene:
+    """``parvo.load_scene(path, **kw)``: a scene file (OBJ/MTL, glTF, X3D) as a ``parvo.Scene``."""
+    from .raster import load_scene
+    return load_scene(path, **kw)

@@ -82,6 +82,90 @@ def test_aniso_matches_the_extension_text(rng):
         np.testing.assert_allclose(got, want, atol=1e-4)
 
 
+def aniso_dense_model(levels, uv, dx, dy, max_aniso, density, level_bias=0.125):
+    """aniso with probe_density > 1 from its definition, in float64 with numpy's
+    SVD: smax >= smin the singular values of J (texels), r = min(smax / smin,
+    max_aniso), M = ceil(density r) trilinear probes at lambda = log2(smax / r) + 1/8
+    at the midpoints ((i - 1/2) / M - 1/2) of the major axis (smax times the first
+    left singular vector), averaged."""
+    h, w = levels[0].shape[:2]
+    out = np.zeros((len(uv), levels[0].shape[2]))
+    ms = np.zeros(len(uv), np.int64)
+    for k in range(len(uv)):
+        J = np.array([[dx[k, 0] * w, dy[k, 0] * w], [dx[k, 1] * h, dy[k, 1] * h]], np.float64)
+        U, S, _ = np.linalg.svd(J)
+        r = max_aniso if S[1] * max_aniso <= S[0] else S[0] / S[1]
+        m = int(np.ceil(density * r))
+        lam = np.log2(S[0] / r) + level_bias
+        major = U[:, 0] * S[0] / [w, h]
+        pts = uv[k] + (((np.arange(1, m + 1) - 0.5) / m - 0.5)[:, None] * major)
+        out[k] = ref.trilinear_at(levels, pts, lam).mean(0)
+        ms[k] = m
+    return out, ms
+
+
+def test_aniso_dense_scheme_follows_the_svd_of_the_jacobian(rng):
+    a = rng.random((64, 128, 3)).astype(np.float32)
+    t = parvo.Texture(a)
+    levels = [t.level(k).astype(np.float64) for k in range(t.level_count)]
+    n = 240
+    uv = rng.uniform(0, 1, (n, 2))
+    # Thirds: random Jacobians; near-isotropic (axis ratio 1 to 1.1); sheared (two long,
+    # nearly parallel derivatives: Px ~ Py, but a thin footprint).
+    s = np.exp2(rng.uniform(-1, 4, (n, 1))) / 64
+    dx = rng.normal(size=(n, 2)) * s
+    dy = rng.normal(size=(n, 2)) * s
+    ang = rng.uniform(0, np.pi, n)
+    rot = np.stack([np.cos(ang), np.sin(ang)], -1)
+    k = n // 3
+    dx[k:2 * k] = rot[k:2 * k] * s[k:2 * k] * rng.uniform(1, 1.1, (k, 1))
+    dy[k:2 * k] = np.stack([-rot[k:2 * k, 1], rot[k:2 * k, 0]], -1) * s[k:2 * k]
+    tilt = rng.uniform(0.005, 0.1, n - 2 * k)
+    base = rot[2 * k:] * s[2 * k:]
+    dx[2 * k:] = base + tilt[:, None] * np.stack([-base[:, 1], base[:, 0]], -1)
+    dy[2 * k:] = base - tilt[:, None] * np.stack([-base[:, 1], base[:, 0]], -1)
+    dx = (dx / [2, 1]).astype(np.float32)  # a 128 x 64 texture: normalised units
+    dy = (dy / [2, 1]).astype(np.float32)
+    for max_aniso, density in ((16, 1.5), (64, 2.5), (4, 4.0)):
+        want, ms = aniso_dense_model(levels, uv, dx.astype(np.float64), dy.astype(np.float64), max_aniso, density)
+        # Keep samples whose probe count is not within float32 rounding of a step of the ceiling.
+        keep = []
+        for i in range(n):
+            J = np.array([[dx[i, 0] * 128, dy[i, 0] * 128], [dx[i, 1] * 64, dy[i, 1] * 64]], np.float64)
+            S = np.linalg.svd(J, compute_uv=False)
+            r = min(S[0] / S[1], max_aniso)
+            if abs(density * r - round(density * r)) > 1e-3:
+                keep.append(i)
+        keep = np.array(keep)
+        got, st = t.sample(uv[keep], dx[keep], dy[keep], filter="aniso", max_aniso=max_aniso,
+                           probe_density=density, stats=True)
+        assert st["probes"] == ms[keep].sum(), (max_aniso, density)
+        # lambda from parvo's log2 (within 2e-7) and float32 geometry against float64.
+        np.testing.assert_allclose(got, want[keep], atol=2e-4, err_msg=f"{max_aniso} {density}")
+
+
+def test_aniso_dense_filters_a_sheared_jacobian_along_its_true_axis():
+    """An affine warp (constant J: a 4096-spp supersample is an exact box truth): both
+    derivatives 12 texels long and 3 degrees apart, which the spec's |dx|, |dy| see as
+    isotropic (one trilinear probe, 12 texels wide), while the footprint is 17 x 0.44
+    texels. The dense scheme probes along the true major axis: 3x closer to the truth
+    (measured 0.017 against 0.051 RMS on this texture; asserted: 2x)."""
+    rng = np.random.default_rng(5)
+    t = parvo.Texture(rng.random((256, 256, 1)).astype(np.float32))
+    n = 2000
+    uv = rng.random((n, 2)).astype(np.float32)
+    e = math.radians(1.5)
+    dx = np.tile([12 * math.cos(e) / 256, 12 * math.sin(e) / 256], (n, 1)).astype(np.float32)
+    dy = np.tile([12 * math.cos(e) / 256, -12 * math.sin(e) / 256], (n, 1)).astype(np.float32)
+    truth = t.sample(uv, dx, dy, filter="supersample", spp=4096)
+
+    def rmse(**kw):
+        return float(np.sqrt(np.mean((t.sample(uv, dx, dy, filter="aniso", **kw) - truth) ** 2)))
+
+    spec, dense = rmse(), rmse(probe_density=1.5)
+    assert dense < 0.5 * spec, (spec, dense)
+
+
 def test_aniso_averages_a_k_by_1_footprint_on_vertical_stripes():
     w = 256
     stripes = np.tile((np.arange(w) % 2).astype(np.float32), (w, 1))
@@ -175,7 +259,9 @@ def test_sat_equals_the_brute_force_mean_of_the_same_texels(rng, wrap):
     t = parvo.Texture(a)
     border = (0.9, 0.1, 0.5, 1.0)
     for _ in range(100):
-        rw, rh = int(rng.integers(1, 60)), int(rng.integers(1, 40))
+        # At least 3 texels wide: half-extents of 1 texel or less take sat's small-footprint
+        # path (the box of the bilinear texture; test below), not the table.
+        rw, rh = int(rng.integers(3, 60)), int(rng.integers(1, 40))
         x0, y0 = int(rng.integers(-40, 40)), int(rng.integers(-30, 30))
         cx, cy = x0 + rw / 2, y0 + rh / 2
         # sat widens the box by the texel's own: half-extent sqrt(e^2 + 1/4) is rw / 2 for this e.
@@ -194,13 +280,66 @@ def test_sat_is_exact_on_8bit_srgb_and_builds_once():
     t = parvo.Texture(a, srgb=True)
     lin = t.level(0).astype(np.float64)
     for _ in range(30):
-        rw, rh = int(rng.integers(1, 45)), int(rng.integers(1, 33))
+        rw, rh = int(rng.integers(3, 45)), int(rng.integers(1, 33))
         x0, y0 = int(rng.integers(0, 45 - rw + 1)), int(rng.integers(0, 33 - rh + 1))
         ex = math.sqrt(max((rw / 2) ** 2 - 0.25, 0.0))
         ey = math.sqrt(max((rh / 2) ** 2 - 0.25, 0.0))
         r = t.sample([[(x0 + rw / 2) / 45, (y0 + rh / 2) / 33]], [[2 * ex / 45, 0]], [[0, 2 * ey / 33]],
                      filter="sat")
         np.testing.assert_allclose(r[0], lin[y0:y0 + rh, x0:x0 + rw].reshape(-1, 3).mean(0), atol=1e-5)
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp-to-edge", "clamp-to-border", "mirror-clamp-to-edge"])
+def test_sat_of_small_footprints_is_the_box_of_the_bilinear_texture(rng, wrap):
+    """Half-extents up to a texel (magnification): sat takes the exact mean of the
+    bilinear reconstruction over the rectangle (not the widened box of the texels)."""
+    h, w = 11, 17
+    a = rng.random((h, w, 2)).astype(np.float32)
+    t = parvo.Texture(a)
+    border = (0.8, 0.3, 0.0, 1.0)
+    for _ in range(25):
+        c = rng.uniform(-0.2, 1.2, 2)
+        ex, ey = rng.uniform(0, 1, 2)
+        r, st = t.sample([c], [[2 * ex / w, 0]], [[0, 2 * ey / h]], filter="sat", wrap=wrap, border=border[:2],
+                         stats=True)
+        want = ref.box_integral_of_bilinear(np.asarray(a, np.float64), c, ex / w, ey / h, n=300,
+                                            wrap=(wrap, wrap)) if wrap != "clamp-to-border" else None
+        if want is None:
+            # ref.box_integral_of_bilinear has no border argument: the midpoint rule by hand.
+            g = (np.arange(300) + 0.5) / 300 - 0.5
+            uu, vv = np.meshgrid(c[0] + 2 * ex / w * g, c[1] + 2 * ey / h * g)
+            want = ref.bilinear(np.asarray(a, np.float64), np.stack([uu.ravel(), vv.ravel()], -1), (wrap, wrap),
+                                border).mean(0)
+        # 300 x 300 midpoint rule on a piecewise-bilinear function: error ~1e-5.
+        np.testing.assert_allclose(r[0], want, atol=1e-4)
+        assert st["texel_reads"] <= 16
+
+
+def test_ewa_at_a_one_to_one_footprint_is_the_gaussian_pixel_filter():
+    """ewa aims at the Gaussian pixel filter (sigma 1/2 pixel, 3 sigma) of the bilinear
+    texture. At a 1:1 footprint on texel centres that truth itself blurs white noise by
+    up to ~130/255 (it is not the identity); ewa stays within a few 1/255 of it."""
+    rng = np.random.default_rng(2)
+    h, w = 24, 28
+    img = rng.random((h, w, 1))
+    t = parvo.Texture(img.astype(np.float32))
+    ys, xs = np.mgrid[0:h, 0:w]
+    centres = np.stack([(xs.ravel() + 0.5) / w, (ys.ravel() + 0.5) / h], -1)
+    m = 36
+    g = (np.arange(3 * m) + 0.5) / m - 1.5
+    ox, oy = np.meshgrid(g, g)
+    wt = np.exp(-(ox ** 2 + oy ** 2) / 0.5)
+    wt[ox ** 2 + oy ** 2 > 2.25] = 0
+    sel = wt > 0
+    wt, ox, oy = wt[sel] / wt[sel].sum(), ox[sel], oy[sel]
+    truth = np.zeros((h * w, 1))
+    for k in range(len(wt)):
+        truth += wt[k] * ref.bilinear(img, centres + [ox[k] / w, oy[k] / h])
+    dx = np.tile([1 / w, 0], (h * w, 1))
+    dy = np.tile([0, 1 / h], (h * w, 1))
+    got = t.sample(centres, dx, dy, filter="ewa")
+    assert np.abs(truth - img.reshape(-1, 1)).max() > 0.3  # the truth is far from the image...
+    assert np.abs(got - truth).max() < 4 / 255  # ...and ewa close to the truth
 
 
 def test_supersample_converges_to_the_box_integral_of_bilinear(rng):

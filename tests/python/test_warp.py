@@ -109,7 +109,8 @@ def smooth_maps(rng, rows, cols, src_shape, scale=0.7, step=1 / 32):
 def test_exported_and_default_filter():
     assert parvo.remap is pw.remap and parvo.warp_perspective is pw.warp_perspective
     assert parvo.warp_affine is pw.warp_affine
-    expect = next(n for n in ("ewa", "aniso", "trilinear") if n in parvo.FILTERS)
+    # aniso, not the issue's ewa: the measured choice (bench/results/warp.md, module docstring).
+    expect = next(n for n in ("aniso", "trilinear") if n in parvo.FILTERS)
     assert pw.DEFAULT_FILTER == expect
     for f in (parvo.remap, parvo.warp_perspective, parvo.warp_affine):
         assert inspect.signature(f).parameters["filter"].default == expect
@@ -339,7 +340,7 @@ def test_bilinear_equals_cv2_linear_rule(rng, channels):
 
 
 def test_bilinear_equals_cv2_itself(rng):
-    cv2 = pytest.importorskip("cv2", exc_type=ImportError)  # not in CI's requirements: the model above stands in
+    cv2 = pytest.importorskip("cv2", exc_type=ImportError)  # pinned in requirements-dev.txt; the model stands in without
     for channels in (1, 3, 4):
         shape = (30, 40) if channels == 1 else (30, 40, channels)
         img = rng.integers(0, 256, shape, dtype=np.uint8)
@@ -573,3 +574,160 @@ def test_row_blocks_do_not_show(monkeypatch, rng):
     assert blocks[0] is out
     for a, b in zip(whole, blocks):
         assert np.abs(a.astype(int) - b).max() <= 1
+
+
+@pytest.mark.parametrize("border,expect", [
+    ("constant", [100, 100, 100, 55, 10, 15, 20, 30, 40, 70, 100, 100, 100]),
+    ("edge", [10, 10, 10, 10, 10, 15, 20, 30, 40, 40, 40, 40, 40]),
+    ("wrap", [20, 30, 40, 25, 10, 15, 20, 30, 40, 25, 10, 15, 20]),
+    ("reflect", [20, 15, 10, 10, 10, 15, 20, 30, 40, 40, 40, 30, 20]),
+])
+def test_border_modes_by_hand_through_the_matrix_path(border, expect):
+    # x = col / 2 - 2 for col 0..12: source x = -2, -1.5, ..., 4 on the row 10 20 40.
+    row = np.array([[10, 20, 40]], np.uint8)
+    A = np.array([[0.5, 0.0, -2.0], [0.0, 1.0, 0.0]])
+    for img in (row, row.astype(np.uint16) * 257, row.astype(np.float32) / 255):
+        r = parvo.warp_affine(img, A, (1, 13), inverse_map=True, filter="bilinear", border=border,
+                              cval=100 * (257 if img.dtype == np.uint16 else 1) / (255 if img.dtype == np.float32 else 1))
+        scale = {np.dtype(np.uint8): 1, np.dtype(np.uint16): 257, np.dtype(np.float32): 1 / 255}[img.dtype]
+        np.testing.assert_allclose(r.ravel().astype(np.float64), np.array(expect) * scale, atol=1e-4 if scale < 1 else 0)
+    # The same along a column, through a homography with a constant w (w = 2).
+    H = np.array([[2.0, 0.0, 0.0], [0.0, 1.0, -4.0], [0.0, 0.0, 2.0]])
+    r = parvo.warp_perspective(row.T.copy(), H, (13, 1), inverse_map=True, filter="bilinear", border=border, cval=100)
+    np.testing.assert_array_equal(r.ravel(), expect)
+
+
+# ---------------------------------------------------------------------------------------------
+# mipmaps=False
+# ---------------------------------------------------------------------------------------------
+
+def test_texture_without_mipmaps(rng):
+    img = rng.integers(0, 256, (32, 48, 3), dtype=np.uint8)
+    full = parvo.Texture(img, srgb=True)
+    base = parvo.Texture(img, srgb=True, mipmaps=False)
+    assert base.level_count == 1 and full.level_count == 6
+    assert base.nbytes == 32 * 48 * 4 < full.nbytes  # RGB padded to RGBA, no pyramid
+    np.testing.assert_array_equal(base.level(0), full.level(0))
+    with pytest.raises(ValueError, match="level 1 out of range"):
+        base.level(1)
+    # Footprints of 4 texels: the mipmapped filters read level 0, i.e. they are bilinear there.
+    uv = rng.random((500, 2)).astype(np.float32)
+    dx = np.broadcast_to(np.float32([4 / 48, 0]), uv.shape)
+    dy = np.broadcast_to(np.float32([0, 4 / 32]), uv.shape)
+    bil = full.sample(uv, filter="bilinear", wrap="repeat")
+    for f in ("trilinear", "bilinear-mip-nearest"):
+        np.testing.assert_array_equal(base.sample(uv, dx, dy, filter=f), bil)
+        np.testing.assert_array_equal(base.sample(uv, filter=f, level=3.0), bil)  # explicit levels clamp to 0
+        assert np.abs(full.sample(uv, dx, dy, filter=f) - bil).max() > 0.05  # (the pyramid does differ)
+    # aniso: its probes at level 0 (still N of them along an anisotropic footprint).
+    a = base.sample(uv, dx * np.float32([2, 0]), dy * np.float32([0, 0.5]), filter="aniso")
+    assert np.isfinite(a).all() and np.abs(a - bil).max() > 0.0
+    for dt in (np.uint16, np.float32):
+        t = parvo.Texture(img.astype(dt), mipmaps=False)
+        assert t.level_count == 1 and t.dtype == dt
+    with pytest.raises(TypeError, match="mipmaps: expected True or False"):
+        parvo.Texture(img, mipmaps="no")
+
+
+def test_texture_open_without_mipmaps(tmp_path, rng):
+    from PIL import Image
+    path = tmp_path / "a.png"
+    img = rng.integers(0, 256, (20, 30, 3), dtype=np.uint8)
+    Image.fromarray(img).save(path)
+    t = parvo.Texture.open(path, mipmaps=False)
+    assert t.level_count == 1 and t.srgb and parvo.Texture.open(path).level_count == 5
+    np.testing.assert_array_equal(t.level(0), parvo.Texture(img, srgb=True).level(0))
+    with pytest.raises(TypeError, match="mipmaps"):
+        parvo.Texture.open(path, mipmaps=None)
+
+
+def test_warps_of_a_texture_without_mipmaps(rng):
+    # A prebuilt level-0-only texture: magnifying warps are unchanged; minifying ones read level 0.
+    img = rng.integers(0, 256, (40, 50, 3), dtype=np.uint8)
+    t = parvo.Texture(img, srgb=True, mipmaps=False)
+    H = np.array([[1.3, 0.1, 2.0], [0.0, 1.2, 1.0], [1e-3, 0.0, 1.0]])  # magnifies everywhere
+    for f in ("bilinear", "trilinear", "aniso", pw.DEFAULT_FILTER):
+        np.testing.assert_array_equal(parvo.warp_perspective(t, H, (40, 50), filter=f),
+                                      parvo.warp_perspective(img, H, (40, 50), filter=f))
+    np.testing.assert_array_equal(parvo.warp_perspective(t, HALF, (20, 25), filter="trilinear"),
+                                  parvo.warp_perspective(img, HALF, (20, 25), filter="bilinear"))
+
+
+# ---------------------------------------------------------------------------------------------
+# The Rust path (crates/parvo-core/src/warp.rs) against the numpy path
+# ---------------------------------------------------------------------------------------------
+
+def both_paths(monkeypatch, fn):
+    assert pw._HAS_NATIVE, "the extension lacks warp_projective / remap_encoded"
+    native = fn()
+    with monkeypatch.context() as m:
+        m.setattr(pw, "_USE_NATIVE", False)
+        reference = fn()
+    return native, reference
+
+
+def lsb_tol(a, coarse=False):
+    """The paths differ in float rounding only: the Rust one computes coordinates in f64, the
+    numpy one in f32 (~1e-7 relative, times the filter's gradient), and uint8 sRGB output takes
+    the nearest code in linear light (Rust) vs in encoded values (numpy table): 1 LSB for uint8,
+    4 / 65535 for uint16, 2e-5 relative for floats. ``coarse``: filters whose footprint selects
+    texels with a hard cut (ewa's ellipse, sat's rectangle, aniso's probe count), where a rounding
+    difference can move a texel in or out: 16 / 65535, 2.5e-4."""
+    if a.dtype == np.uint8:
+        return 1
+    if a.dtype == np.uint16:
+        return 16 if coarse else 4
+    return (2.5e-4 if coarse else 2e-5) * max(1.0, float(np.abs(a).max()))
+
+
+@pytest.mark.parametrize("filter", present("nearest", "bilinear", "bicubic", "trilinear", "aniso", "ewa", "sat"))
+def test_native_path_equals_numpy_path(monkeypatch, rng, filter):
+    # Minifies up to ~5x, some of it outside; offsets off the half-pixel grid, so that no source point
+    # lies on a texel boundary (where nearest's two paths, f64 and f32 arithmetic, may pick either side).
+    H = np.array([[0.45, 0.05, 3.013], [0.02, 0.6, 1.007], [2.5e-3, 1e-3, 1.0]])
+    cases = [(rng.integers(0, 256, (48, 64, 3), dtype=np.uint8), None),   # sRGB (srgb=None)
+             (rng.integers(0, 256, (48, 64, 4), dtype=np.uint8), False),
+             (rng.integers(0, 256, (48, 64), dtype=np.uint8), None),
+             (rng.integers(0, 65536, (48, 64, 2), dtype=np.uint16), True),
+             (rng.random((48, 64, 3)).astype(np.float32), None),
+             (rng.random((48, 64, 6)), None)]                             # float64, 6 channels: two textures
+    for img, srgb in cases:
+        for border in ("constant", "edge", "wrap", "reflect"):
+            kw = dict(filter=filter, border=border, cval=0.25 * (255 if img.dtype == np.uint8 else 1), srgb=srgb)
+            tol = lsb_tol(img.astype(np.float32) if img.dtype == np.float64 else img, filter in ("ewa", "sat", "aniso"))
+            a, b = both_paths(monkeypatch, lambda: parvo.warp_perspective(img, H, (30, 40), **kw))
+            assert a.dtype == b.dtype == img.dtype and a.shape == b.shape
+            assert np.abs(a.astype(np.float64) - b).max() <= tol, (img.dtype, border)
+            A = H[:2] / H[2, 2]
+            a, b = both_paths(monkeypatch, lambda: parvo.warp_affine(img, A, (30, 40), inverse_map=True, **kw))
+            assert np.abs(a.astype(np.float64) - b).max() <= tol, (img.dtype, border)
+            mx, my = homography_maps(np.linalg.inv(H), 30, 40)
+            mx[3, 4] = np.nan
+            a, b = both_paths(monkeypatch, lambda: parvo.remap(img, mx, my, **kw))
+            assert np.abs(a.astype(np.float64) - b).max() <= tol, (img.dtype, border)
+
+
+def test_native_path_out_arguments_and_horizon(monkeypatch, rng):
+    img = rng.integers(0, 256, (30, 30, 3), dtype=np.uint8)
+    M = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.1, 0.0, 1.0]])  # w <= 0 from column 10 on
+    for out in (np.zeros((20, 20, 3), np.uint8), np.zeros((20, 20, 3), np.float32), np.zeros((20, 20, 3)),
+                np.zeros((20, 3, 20), np.uint8).transpose(0, 2, 1)):
+        a, b = both_paths(monkeypatch, lambda: parvo.warp_perspective(img, M, (20, 20), inverse_map=True, cval=(1, 2, 3),
+                                                                    out=out.copy() if out.flags.c_contiguous else out))
+        assert a.dtype == out.dtype
+        assert np.abs(a.astype(np.float64) - b).max() <= (1 if out.dtype == np.uint8 else 0.51)
+        np.testing.assert_allclose(a[:, 10:], np.broadcast_to([1, 2, 3], (20, 10, 3)), atol=1e-3)
+    o = np.zeros((20, 20, 3), np.float32)
+    assert parvo.warp_perspective(img, M, (20, 20), inverse_map=True, out=o) is o
+
+
+def test_native_ewa_identity_is_exact(rng):
+    # ewa through the warp functions keeps GL's magnification rule (bilinear at <= 1 texel per pixel):
+    # the identity returns the texels themselves, on noise, in every output type.
+    img = rng.integers(0, 256, (33, 47, 3), dtype=np.uint8)
+    for srgb in (False, True):
+        np.testing.assert_array_equal(parvo.warp_perspective(img, np.eye(3), None, filter="ewa", srgb=srgb), img)
+        np.testing.assert_array_equal(parvo.remap(img, *np.meshgrid(np.arange(47.0), np.arange(33.0)), filter="ewa",
+                                                  srgb=srgb), img)
+    f = rng.random((33, 47)).astype(np.float32)
+    np.testing.assert_allclose(parvo.warp_perspective(f, np.eye(3), None, filter="ewa"), f, atol=1e-6)

@@ -1,10 +1,11 @@
 //! What `render` and `compare` share: the scene and camera options, the
 //! progress bar, side-by-side panels, atomic text files.
 
+use crate::scene_file::{self, is_scene_file_name, LoadedScene};
 use crate::{font, parse_size, parse_wrap, Fail, SrgbFlags};
 use clap::Args;
 use parvo_core::Wrap;
-use parvo_io::LoadOptions;
+use parvo_io::{LoadOptions, SceneError, SceneErrorKind, SceneOptions};
 use parvo_raster::scenes::{self, BuiltinOptions};
 use parvo_raster::{Camera, Cull, Derivatives, Projection, Scene};
 use std::io::{IsTerminal, Write};
@@ -27,8 +28,12 @@ pub(crate) fn parse_grid(s: &str) -> Result<(u32, u32), String> {
 /// The options that choose and set up a scene.
 #[derive(Args, Debug, Clone)]
 pub(crate) struct SceneArgs {
-    /// A built-in scene (plane, cylinder, tunnel, sphere, torus) or a scene file.
+    /// A built-in scene (plane, cylinder, tunnel, sphere, torus) or a scene file
+    /// (.obj with its .mtl, .gltf, .glb, .x3d); a file's own camera is used unless --camera changes it.
     pub scene: String,
+    /// Scene files: let texture, material and buffer paths lead outside the file's folder.
+    #[arg(long)]
+    pub allow_outside: bool,
     /// Output size in pixels.
     #[arg(long, value_name = "WxH", value_parser = parse_size, default_value = "640x480")]
     pub size: (u32, u32),
@@ -71,28 +76,124 @@ pub(crate) struct SceneArgs {
     pub filter_spp: Option<u32>,
 }
 
-/// Load the scene named by `a.scene` with the texture and tessellation options.
-pub(crate) fn load_scene(a: &SceneArgs) -> Result<Scene, Fail> {
+/// A scene ready to render: a built-in one, or a scene file with what the
+/// file says about its cameras and textures.
+pub(crate) struct Loaded {
+    builtin: Option<Scene>,
+    pub file: Option<LoadedScene>,
+}
+
+impl Loaded {
+    pub fn scene(&self) -> &Scene {
+        match (&self.file, &self.builtin) {
+            (Some(f), _) => &f.scene,
+            (None, Some(s)) => s,
+            (None, None) => unreachable!("Loaded holds a scene"),
+        }
+    }
+
+    /// The camera `--camera` starts from: the file's own (for this viewport;
+    /// X3D's field of view spans the smaller side), else the framing one, else
+    /// the built-in scene's.
+    pub fn base_camera(&self, w: u32, h: u32) -> Camera {
+        match &self.file {
+            Some(f) => f.camera_for(w, h),
+            None => self.scene().camera,
+        }
+    }
+
+    /// "procedural", the --texture file, or the scene file's texture count.
+    pub fn texture_text(&self, a: &SceneArgs) -> String {
+        let s = self.scene();
+        if let Some(f) = &self.file {
+            let texels: u64 = f.textures.iter().map(|t| t.width as u64 * t.height as u64).sum();
+            return format!("{} textures ({:.1} M texels), from the file", s.textures.len(), texels as f64 / 1e6);
+        }
+        let name = a.texture.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "procedural".into());
+        match s.textures.first() {
+            Some(t) => {
+                let t = &t.texture;
+                format!("{name} {}x{}x{} ({} levels, srgb {})", t.width(), t.height(), t.channels(), t.level_count(), t.srgb())
+            }
+            None => "none".into(),
+        }
+    }
+}
+
+/// A scene-file error as a CLI failure: exit status 1 (the file's fault), the
+/// message as the loader wrote it, `FILE:LINE:COL: [LOCATION: ]MESSAGE`.
+pub(crate) fn scene_fail(e: SceneError) -> Fail {
+    let kind = match e.kind {
+        SceneErrorKind::NotFound => std::io::ErrorKind::NotFound,
+        SceneErrorKind::PathEscape => std::io::ErrorKind::PermissionDenied,
+        _ => std::io::ErrorKind::InvalidData,
+    };
+    let text = e.to_string();
+    // IoError::Io prints "{path}: {source}"; split the loader's text there so
+    // the line reads exactly as SceneError's Display.
+    let head = e.path.display().to_string();
+    let (path, rest) = match text.strip_prefix(&head) {
+        Some(rest) => {
+            let (pos, msg) = match rest.find(": ") {
+                Some(i) => (&rest[..i], &rest[i + 2..]),
+                None => ("", rest),
+            };
+            (format!("{head}{pos}"), msg.to_string())
+        }
+        None => (head, text.clone()),
+    };
+    let hint = if e.kind == SceneErrorKind::PathEscape { "; --allow-outside allows it" } else { "" };
+    let msg = format!("{} ({}{hint})", rest, e.kind.name());
+    Fail::Io(parvo_io::IoError::Io { path: PathBuf::from(path), source: std::io::Error::new(kind, msg) })
+}
+
+/// Load the scene named by `a.scene`: a built-in one (with the texture and
+/// tessellation options) or a scene file (.obj, .gltf, .glb, .x3d).
+pub(crate) fn load_scene(a: &SceneArgs) -> Result<Loaded, Fail> {
     let name = a.scene.trim();
     if !scenes::SCENES.contains(&name) {
         let p = Path::new(name);
-        if p.exists() {
-            return Err(Fail::Usage(format!(
-                "{}: scene files (OBJ/MTL, glTF, X3D) are not supported yet; built-in scenes: {}",
-                p.display(),
-                scenes::SCENES.join(", ")
-            )));
+        if p.exists() || is_scene_file_name(name) {
+            for (flag, set) in [("--texture", a.texture.is_some()), ("--tessellation", a.tessellation.is_some())] {
+                if set {
+                    return Err(Fail::Usage(format!(
+                        "{flag}: applies to the built-in scenes only; {} brings its own meshes and textures",
+                        p.display()
+                    )));
+                }
+            }
+            let mut opts = SceneOptions::default();
+            if a.srgb.choice().is_some() {
+                // The file decides per texture (glTF base colour is always sRGB).
+                return Err(Fail::Usage(format!(
+                    "--srgb/--no-srgb: apply to --texture only; {} says per texture whether it is sRGB",
+                    p.display()
+                )));
+            }
+            opts.allow_outside_paths = a.allow_outside;
+            let f = scene_file::load(p, &opts).map_err(scene_fail)?;
+            if f.scene.triangle_count() == 0 {
+                let e = SceneError::new(SceneErrorKind::Invalid, p, "the scene has no triangles to draw");
+                return Err(scene_fail(e));
+            }
+            for w in &f.warnings {
+                eprintln!("parvo: warning: {}: {w}", p.display());
+            }
+            return Ok(Loaded { builtin: None, file: Some(f) });
         }
         return Err(Fail::Usage(format!(
             "unknown scene {name:?}: not a built-in scene ({}) and no such file",
             scenes::SCENES.join(", ")
         )));
     }
+    if a.allow_outside {
+        return Err(Fail::Usage("--allow-outside: applies to scene files only".into()));
+    }
     let texture = match &a.texture {
         Some(p) => Some(std::sync::Arc::new(parvo_io::load_texture(p, a.srgb.choice(), LoadOptions::default())?)),
         None => None,
     };
-    Ok(scenes::builtin(name, &BuiltinOptions { texture, tessellation: a.tessellation })?)
+    Ok(Loaded { builtin: Some(scenes::builtin(name, &BuiltinOptions { texture, tessellation: a.tessellation })?), file: None })
 }
 
 fn parse_vec3(key: &str, v: &str) -> Result<[f64; 3], String> {

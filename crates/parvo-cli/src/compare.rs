@@ -93,9 +93,10 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     if !(a.error_scale > 0.0 && a.error_scale.is_finite()) {
         return Err(Fail::Usage(format!("error-scale: must be a finite number > 0, got {}", a.error_scale)));
     }
-    let scene = load_scene(&a.scene)?;
-    let cam = parse_camera(&scene.camera, &a.scene.camera).map_err(Fail::Usage)?;
+    let loaded = load_scene(&a.scene)?;
+    let scene = loaded.scene();
     let (w, h) = a.scene.size;
+    let cam = parse_camera(&loaded.base_camera(w, h), &a.scene.camera).map_err(Fail::Usage)?;
     let dir = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/compare-{}", scene.name)));
     let mut filters: Vec<Filter> = Vec::new();
     for &f in &a.filters {
@@ -105,7 +106,7 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     }
     println!("scene: {} ({} triangles), {w}x{h}, camera: {}", scene.name, scene.triangle_count(), camera_text(&cam));
     let spp = a.reference_spp;
-    let (reference, ref_time) = timed(&scene, &cam, a, &options(a, Mode::Texture, Filter::Bilinear, spp), "reference", 1)?;
+    let (reference, ref_time) = timed(scene, &cam, a, &options(a, Mode::Texture, Filter::Bilinear, spp), "reference", 1)?;
     let ref_rate = w as f64 * h as f64 * spp as f64 / ref_time;
     println!(
         "reference: {spp} spp, bilinear at level 0, {:.2} s ({:.2} M samples/s, {:.1} texel reads/pixel)",
@@ -116,7 +117,7 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     let mut rows = Vec::new();
     let mut images = Vec::new();
     for &f in &filters {
-        let (r, t) = timed(&scene, &cam, a, &options(a, Mode::Texture, f, 1), f.name(), a.repeats)?;
+        let (r, t) = timed(scene, &cam, a, &options(a, Mode::Texture, f, 1), f.name(), a.repeats)?;
         let row = Row {
             filter: f,
             psnr: psnr(&r.rgb, &reference.rgb),
@@ -142,7 +143,7 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     // Context: what the footprint looks like.
     let mut context = Vec::new();
     for m in [Mode::Levels, Mode::Aniso, Mode::Uv] {
-        let (r, _) = timed(&scene, &cam, a, &options(a, m, Filter::Trilinear, 1), m.name(), 1)?;
+        let (r, _) = timed(scene, &cam, a, &options(a, m, Filter::Trilinear, 1), m.name(), 1)?;
         context.push((m, r));
     }
     // Write everything.
@@ -154,8 +155,15 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     for (m, r) in &context {
         png(&dir, &format!("view-{}.png", m.name()), w, h, &r.rgb)?;
     }
-    let tex = &scene.textures[0].texture;
-    let tex_name = a.scene.texture.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "procedural".into());
+    // The first texture (scene files may have many, or none).
+    let (tw, th, tl, ts) = scene.textures.first().map_or((0, 0, 0, false), |t| {
+        let t = &t.texture;
+        (t.width(), t.height(), t.level_count(), t.srgb())
+    });
+    let tex_name = match &loaded.file {
+        Some(f) => f.source.display().to_string(),
+        None => a.scene.texture.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "procedural".into()),
+    };
     // metrics.json
     let mut j = String::new();
     let _ = writeln!(j, "{{");
@@ -164,7 +172,8 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     let _ = writeln!(j, "  \"triangles\": {},", scene.triangle_count());
     let _ = writeln!(j, "  \"size\": [{w}, {h}],");
     let _ = writeln!(j, "  \"camera\": {},", json_str(&camera_text(&cam)));
-    let _ = writeln!(j, "  \"texture\": {{\"name\": {}, \"width\": {}, \"height\": {}, \"levels\": {}, \"srgb\": {}}},", json_str(&tex_name), tex.width(), tex.height(), tex.level_count(), tex.srgb());
+    let _ = writeln!(j, "  \"texture\": {{\"name\": {}, \"width\": {}, \"height\": {}, \"levels\": {}, \"srgb\": {}}},", json_str(&tex_name), tw, th, tl, ts);
+    let _ = writeln!(j, "  \"texture_count\": {},", scene.textures.len());
     let _ = writeln!(j, "  \"derivatives\": {},", json_str(a.scene.derivatives.name()));
     let _ = writeln!(j, "  \"lod_bias\": {},", json_num(a.scene.lod_bias as f64));
     let _ = writeln!(j, "  \"metrics\": {},", json_str("PSNR and SSIM against the reference on sRGB-encoded values in [0,1] over the whole frame; SSIM on luma, 11x11 Gaussian window sigma 1.5; texel reads and lerps per covered pixel as counted by the sampler; time: median wall time of the whole frame (rasterization + sampling)"));
@@ -227,10 +236,10 @@ img {{ display: block; image-rendering: pixelated; max-width: 100%; }}
         tris = scene.triangle_count(),
         camera = html(&camera_text(&cam)),
         tex = html(&tex_name),
-        tw = tex.width(),
-        th = tex.height(),
-        levels = tex.level_count(),
-        srgb = tex.srgb(),
+        tw = tw,
+        th = th,
+        levels = tl,
+        srgb = ts,
         deriv = a.scene.derivatives.name(),
         bias = a.scene.lod_bias,
         rt = ref_time,

@@ -10,6 +10,7 @@
 mod common;
 mod compare;
 mod render;
+pub mod scene_file;
 mod surface;
 mod williams;
 
@@ -143,6 +144,13 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
+    let args: Vec<T> = args.into_iter().collect();
+    // `parvo lecture` is written in Python (matplotlib): the package's `parvo`
+    // command runs it before reaching here; the bare Rust binary says where it is.
+    if args.get(1).map(|a| a.clone().into() == std::ffi::OsString::from("lecture")) == Some(true) {
+        eprintln!("parvo: error: `parvo lecture` is part of the Python package: pip install parvo[lecture], then run `parvo lecture --out DIR` (or python -m parvo lecture --out DIR)");
+        return 2;
+    }
     let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {

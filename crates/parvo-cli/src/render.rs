@@ -80,9 +80,10 @@ fn panels(filters: &[Filter], modes: &[Mode]) -> Vec<Panel> {
 
 pub(crate) fn run(a: &RenderArgs) -> Result<(), Fail> {
     let t_load = Instant::now();
-    let scene = load_scene(&a.scene)?;
-    let camera = parse_camera(&scene.camera, &a.scene.camera).map_err(Fail::Usage)?;
+    let loaded = load_scene(&a.scene)?;
+    let scene = loaded.scene();
     let (w, h) = a.scene.size;
+    let camera = parse_camera(&loaded.base_camera(w, h), &a.scene.camera).map_err(Fail::Usage)?;
     let list = panels(&a.filter, &a.mode);
     // Check every option before writing anything.
     for p in &list {
@@ -93,17 +94,11 @@ pub(crate) fn run(a: &RenderArgs) -> Result<(), Fail> {
             )));
         }
     }
-    let tex = &scene.textures[0].texture;
-    let tex_name = a.scene.texture.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "procedural".into());
     println!(
-        "scene: {} ({} triangles), texture: {tex_name} {}x{}x{} ({} levels, srgb {}), prepared in {:.1} ms",
+        "scene: {} ({} triangles), texture: {}, prepared in {:.1} ms",
         scene.name,
         scene.triangle_count(),
-        tex.width(),
-        tex.height(),
-        tex.channels(),
-        tex.level_count(),
-        tex.srgb(),
+        loaded.texture_text(&a.scene),
         t_load.elapsed().as_secs_f64() * 1e3
     );
     println!("camera: {}", camera_text(&camera));
@@ -130,7 +125,7 @@ pub(crate) fn run(a: &RenderArgs) -> Result<(), Fail> {
         };
         let bar = Progress::new(&p.label);
         let t0 = Instant::now();
-        let r = render_scene(&scene, Some(&camera), w, h, &opts, Some(&|d, t| bar.update(d, t)));
+        let r = render_scene(scene, Some(&camera), w, h, &opts, Some(&|d, t| bar.update(d, t)));
         bar.finish();
         let r = r?;
         let dt = t0.elapsed().as_secs_f64();

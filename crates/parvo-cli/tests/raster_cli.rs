@@ -101,11 +101,12 @@ fn camera_tessellation_and_derivative_options() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(needle) && !stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
     }
-    // A scene file: named, not yet supported.
+    // A scene file without faces: a content error (exit 1) naming the file, nothing written.
     std::fs::write(d.path().join("room.obj"), "v 0 0 0\n").unwrap();
     let o = parvo(&["render", "room.obj"], d.path());
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("room.obj") && stderr(&o).contains("not supported"), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("room.obj") && stderr(&o).contains("no triangles"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
     let written: Vec<String> = names(d.path());
     assert_eq!(written, ["a.png", "o.png", "room.obj"]);
 }

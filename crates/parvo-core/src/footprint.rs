@@ -23,7 +23,8 @@
 //!   reads each); ewa reads at most [`MAX_EWA_TEXELS_PER_LEVEL`] texels on each
 //!   of its two levels (it moves to coarser levels until the ellipse fits, and
 //!   clamps the ellipse to the size of the level); sat reads a fixed number of
-//!   table entries (at most 64); supersample reads 4 texels per subsample.
+//!   table entries (at most 64), or at most 16 texels for footprints of at most
+//!   2 x 2 texels (`crate::sat`); supersample reads 4 texels per subsample.
 //!
 //! # Bias and clamps
 //!
@@ -130,10 +131,60 @@ pub(crate) const AE_LEVEL_BIAS: f64 = 0.75;
 pub(crate) const AE_PROBE_SIGMA: f64 = 0.3;
 pub(crate) const AE_TRUNCATE: f64 = 2.5;
 
-/// aniso with probe_density > 1: the probes' level is raised by this much
-/// above the spec's lambda' (measured best on the grazing plane against the
-/// box truth: +0.4 dB over 0 at density 2).
-pub(crate) const DENSE_LEVEL_BIAS: f32 = 0.25;
+/// aniso with probe_density > 1: the probes' level is log2 of the (clamped)
+/// minor axis plus this. Measured with a numpy model against the 16x16 box
+/// truth at density 1.5 (0 / 1/8 / 1/4): grazing plane 43.26 / 43.49 / 43.55
+/// dB, half cylinder 39.95 / 41.26 / 41.66, brick 47.58 / 45.97 / 44.38: the
+/// checkerboard wants more blur than the photograph; 1/8 is the best sum.
+pub(crate) const DENSE_LEVEL_BIAS: f32 = 0.125;
+
+/// One sample of aniso's dense scheme (`Kernel::aniso`): probe count, level
+/// before bias and clamps, and the probe line (the major axis, smax texels
+/// long, in normalised units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct DensePlan {
+    pub m: u32,
+    pub base: f32,
+    pub major: [f32; 2],
+}
+
+/// The dense scheme's plan from the Jacobian's columns (ax, ay), (bx, by) in
+/// level-0 texels, in f32 with exactly the operations that the AVX-512 kernel
+/// repeats lane by lane (no fused multiply-add), so both take the same probes.
+/// None where J J^T is zero or not finite (the spec path handles those).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn dense_plan(ax: f32, ay: f32, bx: f32, by: f32, amax: u32, d: f32, w0: f32, h0: f32) -> Option<DensePlan> {
+    // J J^T = [[p, q], [q, r]]; its larger eigenvalue l1 = smax^2.
+    let p = ax * ax + bx * bx;
+    let q = ax * ay + bx * by;
+    let r = ay * ay + by * by;
+    let half = 0.5 * (p - r);
+    let disc = (half * half + q * q).sqrt();
+    let l1 = 0.5 * (p + r) + disc;
+    if !(l1 > 0.0 && l1 < f32::INFINITY) {
+        return None;
+    }
+    let smax = l1.sqrt();
+    // smin = |det J| / smax: no second eigenvalue by subtraction (cancellation).
+    let det = ax * by - ay * bx;
+    let smin = (det.abs() / smax).min(smax);
+    let af = amax as f32;
+    let ratio = if smin * af > smax { smax / smin } else { af };
+    let m = (d * ratio).ceil().max(1.0).min(MAX_PROBES as f32) as u32;
+    let base = 0.5 * fast_log2(l1) - fast_log2(ratio) + DENSE_LEVEL_BIAS;
+    // Major eigenvector of J J^T, scaled before normalising (no overflow).
+    let (v0, v1) = if p >= r { (l1 - r, q) } else { (q, l1 - p) };
+    let mv = v0.abs().max(v1.abs());
+    let (e0, e1) = if mv > 0.0 && mv < f32::INFINITY {
+        let (s0, s1) = (v0 / mv, v1 / mv);
+        let n = (s0 * s0 + s1 * s1).sqrt();
+        (s0 / n, s1 / n)
+    } else {
+        (1.0, 0.0)
+    };
+    Some(DensePlan { m, base, major: [e0 * smax / w0, e1 * smax / h0] })
+}
 
 /// Footprint axes longer than this (level-0 texels) count as infinite:
 /// aniso-ellipse's probe offsets would overflow f32.
@@ -291,23 +342,40 @@ impl<F: Fetch> Kernel<'_, F> {
     /// EXT_texture_filter_anisotropic: Px, Py = |dx|, |dy| in texels,
     /// N = min(ceil(Pmax / Pmin), max_aniso), lambda' = log2(Pmax / N) (+ bias,
     /// clamps), N trilinear probes at (i / (N + 1) - 1/2) times the major
-    /// derivative, i = 1..N, averaged.
+    /// derivative, i = 1..N, averaged. This is the spec scheme exactly, also for
+    /// near-isotropic footprints (ratio 1.01 gives N = 2 on a level one finer).
     ///
-    /// With `probe_density` d > 1 (and N > 1), parvo's dense scheme: M = ceil(d N)
-    /// probes at the midpoints ((i - 1/2) / M - 1/2, i = 1..M) of M equal parts of
-    /// the major derivative, averaged, on lambda' + 1/4. The midpoints cover the
-    /// footprint evenly out to its ends (the spec's i / (N + 1) leave a gap of a
-    /// probe at each end), which is most of the gain: on the grazing plane against
-    /// the 16x16 box truth, 39.5 dB at d = 1, 43.2 dB at d = 1.5, 43.3 at d = 2.
+    /// With `probe_density` d > 1 (and max_aniso > 1), parvo's dense scheme
+    /// ([`dense_plan`]): the probe line follows the true footprint (the
+    /// singular values smax >= smin of J and the major singular vector, not the
+    /// two derivative lengths), with the continuous ratio r = min(smax / smin,
+    /// max_aniso) instead of its ceiling: M = ceil(d r) probes at the midpoints
+    /// ((i - 1/2) / M - 1/2, i = 1..M) of the major axis (smax long), averaged,
+    /// on lambda_d = log2(smax / r) + 1/8 (+ bias, clamps). Near-isotropic
+    /// footprints then take ceil(d) probes on the level of the minor axis
+    /// instead of the spec's level-too-fine pair, and sheared Jacobians (two
+    /// long derivatives, a thin footprint) are filtered along their true axis.
+    /// Against the 16x16 box truth (d = 1.5, max_aniso 16; numpy model of this
+    /// scheme): grazing plane 43.5 dB (old dense scheme 43.2), half cylinder
+    /// 41.3 (36.2), brick 46.0 (45.5).
     fn aniso(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
         let (w0, h0) = self.size0();
         // Px^2 and Py^2 exactly as lambda_base computes them, so that N = 1 is trilinear bit for bit.
         let (ax, ay) = (dx[0] * w0, dx[1] * h0);
         let (bx, by) = (dy[0] * w0, dy[1] * h0);
+        let amax = self.s.max_aniso;
+        let d = self.s.probe_density;
+        if d > 1.0 && amax > 1 && lam.is_finite() {
+            if let Some(pl) = dense_plan(ax, ay, bx, by, amax, d, w0, h0) {
+                let lp = self.s.lod.apply(pl.base);
+                let choice = choose_levels(lp, MipMode::Linear, self.q());
+                let (m, inv) = (pl.m, 1.0 / pl.m as f32);
+                return self.probes(uv, pl.major, choice, (1..=m).map(|i| ((i as f32 - 0.5) * inv - 0.5, inv)), m, st);
+            }
+        }
         let px2 = ax * ax + ay * ay;
         let py2 = bx * bx + by * by;
         let (pmax2, pmin2, major) = if px2 >= py2 { (px2, py2, dx) } else { (py2, px2, dy) };
-        let amax = self.s.max_aniso;
         // lambda non-finite: zero, NaN or infinite (or overflowing) derivatives: one probe.
         let n = if !lam.is_finite() {
             1
@@ -321,22 +389,12 @@ impl<F: Fetch> Kernel<'_, F> {
         } else {
             amax
         };
-        let d = self.s.probe_density;
-        // probe_density > 1: ceil(d N) probes at the midpoints of ceil(d N) equal parts
-        // of the major derivative, on lambda' raised by DENSE_LEVEL_BIAS (module docs).
-        let dense = d > 1.0 && n > 1;
-        let m = if dense { ((d * n as f32).ceil() as u32).clamp(1, MAX_PROBES) } else { n };
         let base = if n == 1 { lam } else { lam - fast_log2(n as f32) };
-        let base = if dense { base + DENSE_LEVEL_BIAS } else { base };
         let lp = self.s.lod.apply(base);
         let choice = choose_levels(lp, MipMode::Linear, self.q());
-        let w = 1.0 / m as f32;
-        if dense {
-            let inv = 1.0 / m as f32;
-            return self.probes(uv, major, choice, (1..=m).map(|i| ((i as f32 - 0.5) * inv - 0.5, w)), m, st);
-        }
-        let inv = 1.0 / (m + 1) as f32;
-        self.probes(uv, major, choice, (1..=m).map(|i| (i as f32 * inv - 0.5, w)), m, st)
+        let w = 1.0 / n as f32;
+        let inv = 1.0 / (n + 1) as f32;
+        self.probes(uv, major, choice, (1..=n).map(|i| (i as f32 * inv - 0.5, w)), n, st)
     }
 
     /// Gaussian-weighted probes on the true footprint ellipse, aimed at a

@@ -17,6 +17,7 @@ pub mod sat;
 mod simd;
 pub mod srgb;
 pub mod texture;
+pub mod warp;
 pub mod wrap;
 
 pub use error::{Error, Result};

@@ -651,7 +651,7 @@ impl Texture {
     /// The backend that [`Texture::sample_with`] runs for this texture, sampler
     /// and request on this CPU: a SIMD kernel for 8-bit textures stored four
     /// channels per texel (RGB8, RGBA8) with the GL filters (nearest or
-    /// bilinear reconstruction, every mip mode) and, on AVX-512, aniso (with
+    /// bilinear reconstruction, every mip mode) and aniso (AVX-512 and AVX2; with
     /// per-sample derivatives; without them aniso is trilinear and runs the
     /// scalar reference); the scalar reference otherwise (the cubics and the
     /// other footprint filters).
@@ -662,9 +662,6 @@ impl Texture {
         };
         let b = crate::simd::cpu_backend(req);
         if b == Backend::Scalar || !self.simd_supported(sampler) {
-            Backend::Scalar
-        } else if sampler.filter == Filter::Aniso && b != Backend::Avx512 {
-            // aniso has an AVX-512 kernel only.
             Backend::Scalar
         } else {
             b

@@ -22,6 +22,14 @@
 //! mirror image, then the edge texels. At most 4 table positions per axis,
 //! so at most 16 lookups (64 entries read) per sample; 16 entries when the
 //! rectangle lies inside one period.
+//!
+//! Small footprints (both half-extents of the rectangle at most [`SMALL`] = 1
+//! texel: magnification and the first octave of minification) do not use the
+//! table: the widened box of the piecewise-constant texture is only a
+//! variance match of the truth's box of the bilinear texture, and blurs fine
+//! detail (brick, magnified: 51.7 dB against bilinear's 55.5). They take the
+//! exact mean of the bilinear reconstruction over the rectangle instead, from
+//! at most 4 x 4 texels with separable weights (a point: the bilinear value).
 
 use crate::error::{Error, Result};
 use crate::sample::{Fetch, Kernel, Stats};
@@ -267,6 +275,11 @@ impl<F: Fetch> Kernel<'_, F> {
         // (a unit box over unit-square texels is the tent) and large ones barely change.
         let ex = 0.5 * (a[0].abs() + b[0].abs());
         let ey = 0.5 * (a[1].abs() + b[1].abs());
+        if ex <= SMALL && ey <= SMALL {
+            // Magnified and small footprints: the exact box of the bilinear
+            // reconstruction over the rectangle, from the texels themselves.
+            return self.small_box(uv, ex, ey, st);
+        }
         let hx = (ex * ex + 0.25).sqrt();
         let hy = (ey * ey + 0.25).sqrt();
         let (wu, wv) = (self.s.wrap_u, self.s.wrap_v);
@@ -322,6 +335,84 @@ impl<F: Fetch> Kernel<'_, F> {
             }
         }
         out
+    }
+}
+
+/// Rectangles with both half-extents at most this (level-0 texels) are
+/// filtered from the texels (at most 4 x 4 reads) instead of the table.
+pub(crate) const SMALL: f64 = 1.0;
+
+/// The integral of the unit tent max(0, 1 - |t|) from -inf to s.
+#[inline(always)]
+fn tent_cdf(s: f64) -> f64 {
+    if s <= -1.0 {
+        0.0
+    } else if s <= 0.0 {
+        0.5 * (s + 1.0) * (s + 1.0)
+    } else if s < 1.0 {
+        1.0 - 0.5 * (1.0 - s) * (1.0 - s)
+    } else {
+        1.0
+    }
+}
+
+/// Weights of the texels i0..i0+3 (tent centres at integer s) for the mean of
+/// the linear interpolation over [s - e, s + e], e <= 1: the exact box of the
+/// tent; e = 0 gives the bilinear weights.
+#[inline(always)]
+fn box_tent_weights(s: f64, e: f64) -> (i32, [f64; 4]) {
+    let i0 = crate::lod::floor_f64(s - e);
+    let mut w = [0.0; 4];
+    if e < 1e-9 {
+        let f = s - crate::lod::floor_f64(s);
+        let i = crate::lod::floor_f64(s);
+        let k = (i - i0) as usize; // 0, or 1 when s - e crosses below an integer
+        w[k] = 1.0 - f;
+        w[k + 1] = f;
+    } else {
+        let inv = 1.0 / (2.0 * e);
+        for (k, x) in w.iter_mut().enumerate() {
+            let c = i0 + k as f64;
+            *x = (tent_cdf(s + e - c) - tent_cdf(s - e - c)) * inv;
+        }
+    }
+    (i0 as i32, w)
+}
+
+impl<F: Fetch> Kernel<'_, F> {
+    /// sat's path for small footprints: the mean of the bilinear reconstruction
+    /// of level 0 over uv +- (ex, ey) texels (what the box truth integrates),
+    /// separable weights on at most 4 x 4 texels; a point is the bilinear value.
+    fn small_box(&self, uv: [f32; 2], ex: f64, ey: f64, st: &mut Stats) -> [f32; 4] {
+        let lv = &self.levels[0];
+        let (wu, wv) = (self.s.wrap_u, self.s.wrap_v);
+        let x = wu.reduce(uv[0]) as f64 * lv.wf as f64 - 0.5;
+        let y = wv.reduce(uv[1]) as f64 * lv.hf as f64 - 0.5;
+        let (i0, wx) = box_tent_weights(x, ex);
+        let (j0, wy) = box_tent_weights(y, ey);
+        let mut acc = [0.0f64; 4];
+        let mut reads = 0u64;
+        for (b, &wyb) in wy.iter().enumerate() {
+            if wyb == 0.0 {
+                continue;
+            }
+            let j = wv.index(j0 + b as i32, lv.h);
+            for (a, &wxa) in wx.iter().enumerate() {
+                if wxa == 0.0 {
+                    continue;
+                }
+                let p = self.texel(lv, wu.index(i0 + a as i32, lv.w), j);
+                let w = wxa * wyb;
+                for c in 0..4 {
+                    acc[c] += w * p[c] as f64;
+                }
+                reads += 1;
+            }
+        }
+        st.texel_reads += reads;
+        st.weights += reads;
+        st.probes += 1;
+        acc.map(|v| v as f32)
     }
 }
 

@@ -247,6 +247,10 @@ fn aniso_kernels_agree_on_every_max_aniso_and_density() {
                 let uv = coords(&mut r, n, w, h);
                 let (dx, dy) = derivs(&mut r, n, w, h);
                 let lod = Lod::Derivatives { duv_dx: &dx, duv_dy: &dy };
+                // Both SIMD backends have an aniso kernel (no silent scalar fallback).
+                for be in simd_backends() {
+                    assert_eq!(tex.resolve_backend(&s, be), be);
+                }
                 compare(&tex, &s, &uv, lod, &format!("aniso {w}x{h} max_aniso {ma} density {d}"));
                 // The per-sample profiles too.
                 let c = channels as usize;

@@ -173,6 +173,35 @@ fn denser_probes_cost_more_and_stay_bounded() {
 }
 
 #[test]
+fn dense_aniso_follows_the_true_footprint() {
+    let (t, _) = f32_tex(256, 256, 3, 12);
+    let n = 64;
+    let uv = vec![[0.41f32, 0.27]; n];
+    let count = |dx: [f32; 2], dy: [f32; 2], d: f32, ma: u32| {
+        let s = Sampler { probe_density: d, max_aniso: ma, ..Sampler::new(Filter::Aniso, Wrap::Repeat) };
+        let (dx, dy) = (vec![dx; n], vec![dy; n]);
+        let (_, st) = run(&t, &s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy });
+        st.probes / n as u64
+    };
+    let px = 1.0 / 256.0;
+    // Near-isotropic (axis ratio 1.01): the spec takes N = 2 probes one level finer; the
+    // dense scheme ceil(1.5 x 1.01) = 2 and ceil(2.5 x 1.01) = 3 on the minor axis's level.
+    assert_eq!(count([8.08 * px, 0.0], [0.0, 8.0 * px], 1.0, 16), 2);
+    assert_eq!(count([8.08 * px, 0.0], [0.0, 8.0 * px], 1.5, 16), 2);
+    assert_eq!(count([8.08 * px, 0.0], [0.0, 8.0 * px], 2.5, 16), 3);
+    // Sheared: both derivatives 16 texels long, 2 degrees apart. The spec sees ratio 1
+    // (one probe); the true footprint has singular values 16 sqrt2 cos 1deg = 22.6 and
+    // 16 sqrt2 sin 1deg = 0.39: ratio cot 1deg = 57.3, clamped to max_aniso.
+    let a = 1f32.to_radians();
+    let (dx, dy) = ([16.0 * a.cos() * px, 16.0 * a.sin() * px], [16.0 * a.cos() * px, -16.0 * a.sin() * px]);
+    assert_eq!(count(dx, dy, 1.0, 16), 1);
+    assert_eq!(count(dx, dy, 1.5, 16), 24);
+    assert_eq!(count(dx, dy, 1.5, 64), 86); // ceil(1.5 cot 1deg) = ceil(85.9)
+    // max_aniso = 1 stays trilinear whatever the density.
+    assert_eq!(count(dx, dy, 4.0, 1), 1);
+}
+
+#[test]
 fn footprint_filters_are_invariant_to_swapping_and_negating_the_derivatives() {
     let (t, _) = f32_tex(97, 61, 4, 21);
     let mut r = Rng(3);
@@ -181,8 +210,10 @@ fn footprint_filters_are_invariant_to_swapping_and_negating_the_derivatives() {
     let dx: Vec<[f32; 2]> = (0..n).map(|_| [r.range(-0.2, 0.2), r.range(-0.2, 0.2)]).collect();
     let dy: Vec<[f32; 2]> = (0..n).map(|_| [r.range(-0.05, 0.05), r.range(-0.05, 0.05)]).collect();
     let neg = |v: &[[f32; 2]]| v.iter().map(|p| [-p[0], -p[1]]).collect::<Vec<_>>();
-    for f in [Filter::Ewa, Filter::AnisoEllipse, Filter::Sat] {
-        let s = Sampler::new(f, Wrap::Repeat);
+    // aniso's dense scheme (probe_density > 1) too: it reads J only through J J^T and |det J|.
+    let dense = Sampler { probe_density: 1.5, ..Sampler::new(Filter::Aniso, Wrap::Repeat) };
+    for s in [Filter::Ewa, Filter::AnisoEllipse, Filter::Sat].map(|f| Sampler::new(f, Wrap::Repeat)).into_iter().chain([dense]) {
+        let f = s.filter;
         let (a, _) = run(&t, &s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy });
         for (x, y) in [(dy.clone(), dx.clone()), (neg(&dx), dy.clone()), (neg(&dy), neg(&dx))] {
             let (b, _) = run(&t, &s, &uv, Lod::Derivatives { duv_dx: &x, duv_dy: &y });
@@ -250,8 +281,9 @@ fn sat_equals_the_brute_force_mean_of_the_same_texels() {
             let border = [0.1f32, 0.7, 0.3, 1.0];
             let s = Sampler { border, ..Sampler::new(Filter::Sat, wrap) };
             for _ in 0..150 {
-                // An integer rectangle [x0, x0 + rw) x [y0, y0 + rh), possibly outside the texture.
-                let rw = 1 + (r.next() * 40.0) as i32;
+                // An integer rectangle [x0, x0 + rw) x [y0, y0 + rh), possibly outside the texture,
+                // at least 3 texels wide so that the table is used (half-extent > sat::SMALL = 1).
+                let rw = 3 + (r.next() * 40.0) as i32;
                 let rh = 1 + (r.next() * 30.0) as i32;
                 let x0 = (r.range(-30.0, 40.0)) as i32;
                 let y0 = (r.range(-30.0, 30.0)) as i32;
@@ -283,6 +315,50 @@ fn sat_equals_the_brute_force_mean_of_the_same_texels() {
                     let m = want[c] / (rw * rh) as f64;
                     assert!((out[c] as f64 - m).abs() < 2e-4, "{wrap} {rw}x{rh} at ({x0},{y0}) ch {c}: {} vs {m}", out[c]);
                 }
+            }
+        }
+    }
+}
+
+/// The mean of level 0's bilinear reconstruction over uv +- (ex, ey) texels, by a
+/// fine midpoint rule through the bilinear filter (independent of sat's weights).
+fn box_of_bilinear(t: &Texture, wrap: Wrap, border: [f32; 4], uv: [f32; 2], ex: f32, ey: f32) -> Vec<f64> {
+    let (w, h) = (t.width() as f32, t.height() as f32);
+    let n = 200;
+    let pts: Vec<[f32; 2]> = (0..n * n)
+        .map(|k| {
+            let (a, b) = ((k % n) as f32, (k / n) as f32);
+            let sx = ((a + 0.5) / n as f32 - 0.5) * 2.0 * ex;
+            let sy = ((b + 0.5) / n as f32 - 0.5) * 2.0 * ey;
+            [uv[0] + sx / w, uv[1] + sy / h]
+        })
+        .collect();
+    let s = Sampler { border, ..Sampler::new(Filter::Bilinear, wrap) };
+    let (out, _) = run(t, &s, &pts, Lod::Base);
+    let c = t.channels() as usize;
+    (0..c).map(|ch| out.iter().skip(ch).step_by(c).map(|&x| x as f64).sum::<f64>() / (n * n) as f64).collect()
+}
+
+#[test]
+fn sat_of_small_footprints_is_the_box_of_the_bilinear_reconstruction() {
+    // Half-extents up to 1 texel (magnification, first octave): the exact mean of
+    // the bilinear texture over the rectangle, from at most 16 texels.
+    let (t, _) = f32_tex(19, 13, 3, 31);
+    let mut r = Rng(77);
+    let border = [0.9f32, 0.2, 0.5, 1.0];
+    for wrap in Wrap::ALL {
+        let s = Sampler { border, ..Sampler::new(Filter::Sat, wrap) };
+        for _ in 0..40 {
+            let uv = [r.range(-0.3, 1.3), r.range(-0.3, 1.3)];
+            let (ex, ey) = (r.range(0.0, 1.0), r.range(0.0, 1.0));
+            let dx = [[2.0 * ex / 19.0, 0.0]];
+            let dy = [[0.0, 2.0 * ey / 13.0]];
+            let (out, st) = run(&t, &s, &[uv], Lod::Derivatives { duv_dx: &dx, duv_dy: &dy });
+            assert!(st.texel_reads <= 16 && st.probes == 1, "{st:?}");
+            let want = box_of_bilinear(&t, wrap, border, uv, ex, ey);
+            for c in 0..3 {
+                // Midpoint rule on 200 x 200 points: error below 1e-4 on [0, 1] texels.
+                assert!((out[c] as f64 - want[c]).abs() < 2e-4, "{wrap} {uv:?} e=({ex},{ey}) ch {c}: {} vs {}", out[c], want[c]);
             }
         }
     }

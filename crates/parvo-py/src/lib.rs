@@ -37,9 +37,9 @@ struct TextureCore {
     inner: Arc<Texture>,
 }
 
-fn options(srgb: bool, mip_filter: &str, max_texels: u64) -> PyResult<TextureOptions> {
+fn options(srgb: bool, mip_filter: &str, max_texels: u64, mipmaps: bool) -> PyResult<TextureOptions> {
     let pyramid_filter: PyramidFilter = mip_filter.parse().map_err(core_err)?;
-    Ok(TextureOptions { srgb, pyramid_filter, limits: parvo_core::Limits { max_texels }, ..Default::default() })
+    Ok(TextureOptions { srgb, mipmaps, pyramid_filter, limits: parvo_core::Limits { max_texels }, ..Default::default() })
 }
 
 fn stats_dict<'py>(py: Python<'py>, st: &Stats, profile: Option<&CostProfile>) -> PyResult<Bound<'py, PyDict>> {
@@ -78,24 +78,89 @@ fn build<T: numpy::Element + Sync>(
     Ok(TextureCore { inner: Arc::new(t) })
 }
 
+/// Run a warp into `out` (a 2-D uint8, uint16 or float32 array) without the GIL.
+fn with_output<'py>(
+    py: Python<'py>,
+    out: &Bound<'py, PyAny>,
+    scale: f32,
+    f: impl FnOnce(parvo_core::warp::WarpOutput<'_>) -> parvo_core::Result<Stats> + Send,
+) -> PyResult<Stats> {
+    use parvo_core::warp::WarpOutput;
+    let busy = |_| PyValueError::new_err("out: must be writeable and must not share memory with an input");
+    let contig = |_| PyValueError::new_err("out: must be C-contiguous");
+    if let Ok(a) = out.downcast::<PyArray2<u8>>() {
+        let mut rw = a.try_readwrite().map_err(busy)?;
+        let d = rw.as_slice_mut().map_err(contig)?;
+        guarded(py, || f(WarpOutput::U8(d)))?
+    } else if let Ok(a) = out.downcast::<PyArray2<u16>>() {
+        let mut rw = a.try_readwrite().map_err(busy)?;
+        let d = rw.as_slice_mut().map_err(contig)?;
+        guarded(py, || f(WarpOutput::U16(d)))?
+    } else if let Ok(a) = out.downcast::<PyArray2<f32>>() {
+        let mut rw = a.try_readwrite().map_err(busy)?;
+        let d = rw.as_slice_mut().map_err(contig)?;
+        guarded(py, || f(WarpOutput::F32 { data: d, scale }))?
+    } else {
+        return Err(pyo3::exceptions::PyTypeError::new_err(
+            "out: expected a 2-D uint8, uint16 or float32 ndarray of shape (pixels, channels)",
+        ));
+    }
+    .map_err(core_err)
+}
+
 #[pymethods]
 impl TextureCore {
+    /// `mipmaps=false` stores level 0 only (filters that read levels then read level 0).
     #[staticmethod]
-    fn from_u8(py: Python<'_>, array: PyReadonlyArray3<'_, u8>, srgb: bool, mip_filter: &str, max_texels: u64) -> PyResult<Self> {
-        build(py, array, options(srgb, mip_filter, max_texels)?, Texture::from_u8)
+    #[pyo3(signature = (array, srgb, mip_filter, max_texels, mipmaps=true))]
+    fn from_u8(
+        py: Python<'_>,
+        array: PyReadonlyArray3<'_, u8>,
+        srgb: bool,
+        mip_filter: &str,
+        max_texels: u64,
+        mipmaps: bool,
+    ) -> PyResult<Self> {
+        build(py, array, options(srgb, mip_filter, max_texels, mipmaps)?, Texture::from_u8)
     }
+    /// `mipmaps=false` stores level 0 only (filters that read levels then read level 0).
     #[staticmethod]
-    fn from_u16(py: Python<'_>, array: PyReadonlyArray3<'_, u16>, srgb: bool, mip_filter: &str, max_texels: u64) -> PyResult<Self> {
-        build(py, array, options(srgb, mip_filter, max_texels)?, Texture::from_u16)
+    #[pyo3(signature = (array, srgb, mip_filter, max_texels, mipmaps=true))]
+    fn from_u16(
+        py: Python<'_>,
+        array: PyReadonlyArray3<'_, u16>,
+        srgb: bool,
+        mip_filter: &str,
+        max_texels: u64,
+        mipmaps: bool,
+    ) -> PyResult<Self> {
+        build(py, array, options(srgb, mip_filter, max_texels, mipmaps)?, Texture::from_u16)
     }
+    /// `mipmaps=false` stores level 0 only (filters that read levels then read level 0).
     #[staticmethod]
-    fn from_f32(py: Python<'_>, array: PyReadonlyArray3<'_, f32>, srgb: bool, mip_filter: &str, max_texels: u64) -> PyResult<Self> {
-        build(py, array, options(srgb, mip_filter, max_texels)?, Texture::from_f32)
+    #[pyo3(signature = (array, srgb, mip_filter, max_texels, mipmaps=true))]
+    fn from_f32(
+        py: Python<'_>,
+        array: PyReadonlyArray3<'_, f32>,
+        srgb: bool,
+        mip_filter: &str,
+        max_texels: u64,
+        mipmaps: bool,
+    ) -> PyResult<Self> {
+        build(py, array, options(srgb, mip_filter, max_texels, mipmaps)?, Texture::from_f32)
     }
 
     #[staticmethod]
-    fn open(py: Python<'_>, path: std::path::PathBuf, srgb: Option<bool>, mip_filter: &str, max_texels: u64) -> PyResult<Self> {
-        let opts = options(false, mip_filter, max_texels)?;
+    #[pyo3(signature = (path, srgb, mip_filter, max_texels, mipmaps=true))]
+    fn open(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        srgb: Option<bool>,
+        mip_filter: &str,
+        max_texels: u64,
+        mipmaps: bool,
+    ) -> PyResult<Self> {
+        let opts = options(false, mip_filter, max_texels, mipmaps)?;
         let lo = parvo_io::LoadOptions { max_texels, ..Default::default() };
         let t = guarded(py, || -> Result<Texture, String> {
             let img = parvo_io::load_image(&path, lo).map_err(|e| e.to_string())?;
@@ -252,6 +317,98 @@ impl TextureCore {
         })?
         .map_err(core_err)?;
         PyArray1::from_vec(py, v).reshape([n, 4])
+    }
+
+    /// Warp this texture through the projective map `map` (output pixel ->
+    /// source pixel, row-major 3 x 3) into `out`, a C-contiguous (rows * cols, C)
+    /// uint8, uint16 or float32 array (float32: encoded values times `scale`).
+    /// `cval` is linear. Returns the stats dict.
+    #[pyo3(signature = (map, rows, cols, side, filter, wrap_u, wrap_v, border, cval, derivatives, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn warp_projective<'py>(
+        &self,
+        py: Python<'py>,
+        map: [[f64; 3]; 3],
+        rows: u32,
+        cols: u32,
+        side: f64,
+        filter: &str,
+        wrap_u: &str,
+        wrap_v: &str,
+        border: [f32; 4],
+        cval: [f32; 4],
+        derivatives: bool,
+        ewa_magnify_bilinear: bool,
+        out: Bound<'py, PyAny>,
+        scale: f32,
+        max_aniso: u32,
+        spp: u32,
+        probe_density: f32,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        use parvo_core::warp::{warp_projective, WarpParams};
+        let sampler = Sampler {
+            filter: filter.parse::<Filter>().map_err(core_err)?,
+            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
+            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
+            border,
+            lod: LodParams::default(),
+            max_aniso,
+            spp,
+            probe_density,
+        };
+        let p = WarpParams { map, rows, cols, sampler, derivatives, side, cval, ewa_magnify_bilinear };
+        let t = &self.inner;
+        let st = with_output(py, &out, scale, |o| warp_projective(t, &p, o))?;
+        stats_dict(py, &st, None)
+    }
+
+    /// Sample (N, 2) uv (with optional (N, 2) derivatives) and encode the result
+    /// into `out`, (N, C) uint8, uint16 or float32, in one pass; non-finite uv get
+    /// the linear `cval`. Returns the stats dict.
+    #[pyo3(signature = (uv, duv_dx, duv_dy, filter, wrap_u, wrap_v, border, cval, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn remap_encoded<'py>(
+        &self,
+        py: Python<'py>,
+        uv: PyReadonlyArray2<'py, f32>,
+        duv_dx: Option<PyReadonlyArray2<'py, f32>>,
+        duv_dy: Option<PyReadonlyArray2<'py, f32>>,
+        filter: &str,
+        wrap_u: &str,
+        wrap_v: &str,
+        border: [f32; 4],
+        cval: [f32; 4],
+        ewa_magnify_bilinear: bool,
+        out: Bound<'py, PyAny>,
+        scale: f32,
+        max_aniso: u32,
+        spp: u32,
+        probe_density: f32,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let sampler = Sampler {
+            filter: filter.parse::<Filter>().map_err(core_err)?,
+            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
+            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
+            border,
+            lod: LodParams::default(),
+            max_aniso,
+            spp,
+            probe_density,
+        };
+        let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
+        let dx = duv_dx.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
+        let dy = duv_dy.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
+        let d = match (dx, dy) {
+            (Ok(Some(a)), Ok(Some(b))) => Some((a, b)),
+            (Ok(None), Ok(None)) => None,
+            (Ok(_), Ok(_)) => return Err(PyValueError::new_err("duv_dx/duv_dy: give both or neither")),
+            _ => return Err(PyValueError::new_err("duv_dx/duv_dy: must be C-contiguous")),
+        };
+        let t = &self.inner;
+        let st = with_output(py, &out, scale, |o| {
+            parvo_core::warp::remap_encoded(t, &sampler, uvs, d, cval, ewa_magnify_bilinear, o)
+        })?;
+        stats_dict(py, &st, None)
     }
 
     fn lod<'py>(

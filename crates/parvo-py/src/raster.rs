@@ -14,7 +14,7 @@ use parvo_raster::{
     render_scene, Camera, Cull, Derivatives, GBuffer, Material, Mesh, Mode, Projection, RasterOptions, RenderOptions,
     Scene, NO_ID,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -548,6 +548,126 @@ fn default_texture(py: Python<'_>) -> PyResult<TextureCore> {
     Ok(TextureCore { inner: guarded(py, scenes::default_texture)? })
 }
 
+// ---------------------------------------------------------------- scene files
+
+fn camera_data_dict<'py>(py: Python<'py>, c: &parvo_io::CameraData, cam: &Camera) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("name", &c.name)?;
+    d.set_item("position", c.position)?;
+    d.set_item("forward", c.forward)?;
+    d.set_item("up", c.up)?;
+    match c.projection {
+        parvo_io::CameraProjection::Perspective { fov_rad, axis } => {
+            d.set_item("projection", "perspective")?;
+            d.set_item("fov_deg", (fov_rad as f64).to_degrees())?;
+            d.set_item("fov_axis", match axis {
+                parvo_io::FovAxis::Vertical => "vertical",
+                parvo_io::FovAxis::SmallerDimension => "smaller",
+            })?;
+        }
+        parvo_io::CameraProjection::Orthographic { half_width, half_height } => {
+            d.set_item("projection", "orthographic")?;
+            d.set_item("half_width", half_width)?;
+            d.set_item("half_height", half_height)?;
+        }
+    }
+    d.set_item("aspect", c.aspect)?;
+    d.set_item("znear", c.znear)?;
+    d.set_item("zfar", c.zfar)?;
+    // The renderer camera for a landscape viewport (Python adjusts X3D fields of view for portrait ones).
+    d.set_item("camera", camera_to(cam))?;
+    Ok(d)
+}
+
+/// Load a scene file (.obj + .mtl, .gltf, .glb, .x3d): (SceneCore, info dict).
+/// FileNotFoundError / OSError for files that cannot be read, ValueError for
+/// malformed or hostile content; every message names the file and where.
+#[pyfunction]
+#[pyo3(signature = (path, allow_outside=false, max_triangles=None, max_textures=None, max_total_texels=None, max_file_bytes=None, max_texels=None))]
+#[allow(clippy::too_many_arguments)]
+fn load_scene_file<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    allow_outside: bool,
+    max_triangles: Option<u64>,
+    max_textures: Option<usize>,
+    max_total_texels: Option<u64>,
+    max_file_bytes: Option<u64>,
+    max_texels: Option<u64>,
+) -> PyResult<(SceneCore, Bound<'py, PyDict>)> {
+    let mut opts = parvo_io::SceneOptions { allow_outside_paths: allow_outside, ..Default::default() };
+    if let Some(v) = max_triangles {
+        opts.max_triangles = v;
+    }
+    if let Some(v) = max_textures {
+        opts.max_textures = v;
+    }
+    if let Some(v) = max_total_texels {
+        opts.max_total_texels = v;
+    }
+    if let Some(v) = max_file_bytes {
+        opts.max_file_bytes = v;
+        opts.max_total_bytes = opts.max_total_bytes.max(v);
+    }
+    if let Some(v) = max_texels {
+        opts.image.max_texels = v;
+    }
+    let p = path.clone();
+    let r = guarded(py, move || parvo_cli::scene_file::load(&p, &opts))?;
+    let f = r.map_err(|e| {
+        let msg = format!("{e} ({})", e.kind.name());
+        match e.kind {
+            parvo_io::SceneErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
+            parvo_io::SceneErrorKind::Io => PyOSError::new_err(msg),
+            _ => PyValueError::new_err(msg),
+        }
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("format", f.format.name())?;
+    d.set_item("source", f.source.display().to_string())?;
+    let cams = pyo3::types::PyList::empty(py);
+    for c in &f.cameras {
+        cams.append(camera_data_dict(py, c, &parvo_cli::scene_file::renderer_camera(c, 16, 9, f.bounds.as_ref()))?)?;
+    }
+    d.set_item("cameras", cams)?;
+    d.set_item("framing", camera_data_dict(py, &f.framing, &f.framing_camera(16, 9))?)?;
+    d.set_item("bounds", f.bounds.map(|b| (b.min, b.max)))?;
+    let texs = pyo3::types::PyList::empty(py);
+    for t in &f.textures {
+        let td = PyDict::new(py);
+        td.set_item("name", &t.name)?;
+        td.set_item("source", &t.source)?;
+        td.set_item("width", t.width)?;
+        td.set_item("height", t.height)?;
+        td.set_item("channels", t.channels)?;
+        td.set_item("srgb", t.srgb)?;
+        texs.append(td)?;
+    }
+    d.set_item("textures", texs)?;
+    d.set_item("warnings", f.warnings.clone())?;
+    d.set_item("read_seconds", f.read_seconds)?;
+    d.set_item("convert_seconds", f.convert_seconds)?;
+    Ok((SceneCore { inner: f.scene }, d))
+}
+
+/// Median seconds of `repeats` scene-file loads (read + decode + mip pyramids), timed in Rust (bench/scenes.py).
+#[pyfunction]
+#[pyo3(signature = (path, repeats=1))]
+fn _bench_load_scene(py: Python<'_>, path: std::path::PathBuf, repeats: usize) -> PyResult<f64> {
+    let r = guarded(py, move || -> Result<f64, String> {
+        let mut t = Vec::new();
+        for _ in 0..repeats.max(1) {
+            let t0 = std::time::Instant::now();
+            let s = parvo_cli::scene_file::load(&path, &Default::default()).map_err(|e| e.to_string())?;
+            t.push(t0.elapsed().as_secs_f64());
+            std::hint::black_box(s);
+        }
+        t.sort_by(|a, b| a.total_cmp(b));
+        Ok(t[t.len() / 2])
+    })?;
+    r.map_err(PyValueError::new_err)
+}
+
 /// Register the renderer's functions and classes on the extension module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SceneCore>()?;
@@ -558,6 +678,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(surface_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(encode_srgb8, m)?)?;
     m.add_function(wrap_pyfunction!(default_texture, m)?)?;
+    m.add_function(wrap_pyfunction!(load_scene_file, m)?)?;
+    m.add_function(wrap_pyfunction!(_bench_load_scene, m)?)?;
     m.add("SCENES", PyTuple::new(m.py(), scenes::SCENES)?)?;
     m.add("RENDER_MODES", PyTuple::new(m.py(), Mode::names())?)?;
     m.add("DERIVATIVES", PyTuple::new(m.py(), Derivatives::names())?)?;

@@ -5,7 +5,7 @@
 use super::{Counts, LodSrc, Plan};
 use crate::filter::MipMode;
 use crate::lod::LevelChoice;
-use crate::sample::Stats;
+use crate::sample::{CostProfile, Stats, MAX_PROBES};
 use crate::srgb;
 use crate::wrap::Wrap;
 use std::arch::x86_64::*;
@@ -104,32 +104,7 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
     let n = uv.len();
     let c = p.channels;
     debug_assert_eq!(out.len(), n * c);
-    let scale = if SRGB { [1.0, 1.0, 1.0, 1.0 / 255.0] } else { [1.0 / 255.0; 4] };
-    let k = K {
-        data: p.texels.as_ptr() as *const i32,
-        lut: srgb::srgb8_table().as_ptr(),
-        offsets: p.offsets.as_ptr(),
-        offs: (p.offsets.len() <= 16).then(|| {
-            let mut o = [0i32; 16];
-            o[..p.offsets.len()].copy_from_slice(&p.offsets);
-            [_mm256_loadu_si256(o.as_ptr() as *const _), _mm256_loadu_si256(o[8..].as_ptr() as *const _)]
-        }),
-        pow2: (p.w0 as u32).is_power_of_two() && (p.h0 as u32).is_power_of_two(),
-        w0: i!(p.w0),
-        h0: i!(p.h0),
-        w0f: f!(p.w0 as f32),
-        h0f: f!(p.h0 as f32),
-        q: p.q,
-        wu: p.wrap_u,
-        wv: p.wrap_v,
-        border_on: p.wrap_u == Wrap::ClampToBorder || p.wrap_v == Wrap::ClampToBorder,
-        border: [0, 1, 2, 3].map(|c| f!(p.border[c] / scale[c])),
-        scale,
-        bias: f!(p.lod.lod_bias),
-        min_lod: f!(p.lod.min_lod),
-        max_lod: f!(p.lod.max_lod),
-        mode: p.mode,
-    };
+    let k = make_k::<SRGB>(p);
     let mut cnt = Counts::default();
     // A constant level choice is decided once, by the scalar rule itself.
     let (cd, cfrac, ctwo) = match lod {
@@ -176,6 +151,37 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
         out[full * c..].copy_from_slice(&tout[..m * c]);
     }
     cnt.stats(n, BIL)
+}
+
+/// The per-call constants of a plan.
+#[inline(always)]
+unsafe fn make_k<const SRGB: bool>(p: &Plan<'_>) -> K {
+    let scale = if SRGB { [1.0, 1.0, 1.0, 1.0 / 255.0] } else { [1.0 / 255.0; 4] };
+    K {
+        data: p.texels.as_ptr() as *const i32,
+        lut: srgb::srgb8_table().as_ptr(),
+        offsets: p.offsets.as_ptr(),
+        offs: (p.offsets.len() <= 16).then(|| {
+            let mut o = [0i32; 16];
+            o[..p.offsets.len()].copy_from_slice(&p.offsets);
+            [_mm256_loadu_si256(o.as_ptr() as *const _), _mm256_loadu_si256(o[8..].as_ptr() as *const _)]
+        }),
+        pow2: (p.w0 as u32).is_power_of_two() && (p.h0 as u32).is_power_of_two(),
+        w0: i!(p.w0),
+        h0: i!(p.h0),
+        w0f: f!(p.w0 as f32),
+        h0f: f!(p.h0 as f32),
+        q: p.q,
+        wu: p.wrap_u,
+        wv: p.wrap_v,
+        border_on: p.wrap_u == Wrap::ClampToBorder || p.wrap_v == Wrap::ClampToBorder,
+        border: [0, 1, 2, 3].map(|c| f!(p.border[c] / scale[c])),
+        scale,
+        bias: f!(p.lod.lod_bias),
+        min_lod: f!(p.lod.min_lod),
+        max_lod: f!(p.lod.max_lod),
+        mode: p.mode,
+    }
 }
 
 /// The level choice of a constant-lod call.
@@ -528,4 +534,233 @@ unsafe fn batch<const BIL: bool, const SRGB: bool, const A: bool>(
         px[c] = _mm256_and_ps(x, fin);
     }
     px
+}
+
+// ----------------------------------------------------------------- aniso
+
+/// The aniso filter (`crate::footprint`, `Kernel::aniso`), 8 samples per step,
+/// as the AVX-512 kernel does it: N (or the dense scheme's M), lambda' and the
+/// probe line per lane with the scalar's operations, then the probes in lock
+/// step, lanes with fewer probes masked off.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA; `p` must describe `p.texels` truthfully and
+/// `lod` must hold per-sample derivatives.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn aniso_chunk(
+    p: &Plan<'_>,
+    uv: &[[f32; 2]],
+    lod: LodSrc<'_>,
+    out: &mut [f32],
+) -> (Stats, Option<CostProfile>) {
+    match (p.srgb, p.channels == 4) {
+        (false, false) => aniso_k::<false, false>(p, uv, lod, out),
+        (true, false) => aniso_k::<true, false>(p, uv, lod, out),
+        (false, true) => aniso_k::<false, true>(p, uv, lod, out),
+        (true, true) => aniso_k::<true, true>(p, uv, lod, out),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+unsafe fn aniso_k<const SRGB: bool, const A: bool>(
+    p: &Plan<'_>,
+    uv: &[[f32; 2]],
+    lod: LodSrc<'_>,
+    out: &mut [f32],
+) -> (Stats, Option<CostProfile>) {
+    let n = uv.len();
+    let c = p.channels;
+    debug_assert_eq!(out.len(), n * c);
+    debug_assert!(p.mode == MipMode::Linear);
+    let k = make_k::<SRGB>(p);
+    let (amax, dens) = p.aniso.expect("aniso plan");
+    let mut cnt = Counts { aniso: true, profile: p.profile.then(CostProfile::default), ..Default::default() };
+    let LodSrc::Derivs { dx: dxs, dy: dys } = lod else { unreachable!("aniso runs SIMD with derivatives only") };
+    let full = n / L * L;
+    let mut s = 0;
+    while s < full {
+        step_aniso::<SRGB, A>(
+            &k,
+            amax,
+            dens,
+            uv.as_ptr().add(s),
+            dxs.as_ptr().add(s),
+            dys.as_ptr().add(s),
+            out.as_mut_ptr().add(s * c),
+            c,
+            L,
+            &mut cnt,
+        );
+        s += L;
+    }
+    if full < n {
+        let m = n - full;
+        let mut tuv = [[f32::NAN; 2]; L];
+        let mut tdx = [[0.0f32; 2]; L];
+        let mut tdy = [[0.0f32; 2]; L];
+        tuv[..m].copy_from_slice(&uv[full..]);
+        tdx[..m].copy_from_slice(&dxs[full..]);
+        tdy[..m].copy_from_slice(&dys[full..]);
+        let mut tout = [0.0f32; L * 4];
+        step_aniso::<SRGB, A>(&k, amax, dens, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, m, &mut cnt);
+        out[full * c..].copy_from_slice(&tout[..m * c]);
+    }
+    let st = cnt.stats(n, true);
+    (st, cnt.profile.take())
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn step_aniso<const SRGB: bool, const A: bool>(
+    k: &K,
+    amax: u32,
+    dens: f32,
+    uvp: *const [f32; 2],
+    dxp: *const [f32; 2],
+    dyp: *const [f32; 2],
+    dst: *mut f32,
+    c: usize,
+    valid: usize,
+    cnt: &mut Counts,
+) {
+    let (u0, v0) = load2(uvp);
+    let (dxu, dxv) = load2(dxp);
+    let (dyu, dyv) = load2(dyp);
+    let absm = _mm256_castsi256_ps(i!(0x7fff_ffff));
+    let abs = |x: __m256| _mm256_and_ps(x, absm);
+    let zero = _mm256_setzero_ps();
+    let inf = f!(f32::INFINITY);
+    let fin = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(abs(u0), inf), _mm256_cmp_ps::<_CMP_LT_OQ>(abs(v0), inf));
+    // lambda_base, as `lod::lambda_base` (no fused multiply-add).
+    let ax = _mm256_mul_ps(dxu, k.w0f);
+    let ay = _mm256_mul_ps(dxv, k.h0f);
+    let bx = _mm256_mul_ps(dyu, k.w0f);
+    let by = _mm256_mul_ps(dyv, k.h0f);
+    let px2 = _mm256_add_ps(_mm256_mul_ps(ax, ax), _mm256_mul_ps(ay, ay));
+    let py2 = _mm256_add_ps(_mm256_mul_ps(bx, bx), _mm256_mul_ps(by, by));
+    let nan = _mm256_cmp_ps::<_CMP_UNORD_Q>(px2, py2);
+    let m2 = _mm256_or_ps(_mm256_max_ps(px2, py2), nan);
+    let lam = _mm256_mul_ps(f!(0.5), fast_log2(m2));
+    // The major derivative: dx where Px^2 >= Py^2.
+    let xm = _mm256_cmp_ps::<_CMP_GE_OQ>(px2, py2);
+    let pmax2 = _mm256_blendv_ps(py2, px2, xm);
+    let pmin2 = _mm256_blendv_ps(px2, py2, xm);
+    let maju = _mm256_blendv_ps(dyu, dxu, xm);
+    let majv = _mm256_blendv_ps(dyv, dxv, xm);
+    // N = min(ceil(Pmax / Pmin), max_aniso); 1 where lambda is not finite.
+    let af = f!(amax as f32);
+    let one = f!(1.0);
+    let r = _mm256_sqrt_ps(_mm256_div_ps(pmax2, pmin2));
+    let nr = _mm256_min_ps(_mm256_max_ps(_mm256_ceil_ps(r), one), af);
+    let nr = _mm256_blendv_ps(nr, af, _mm256_cmp_ps::<_CMP_GE_OQ>(r, af));
+    let nf = _mm256_blendv_ps(af, nr, _mm256_cmp_ps::<_CMP_GT_OQ>(pmin2, zero));
+    let lamfin = _mm256_cmp_ps::<_CMP_LT_OQ>(abs(lam), inf);
+    let nf = _mm256_blendv_ps(one, nf, lamfin);
+    let n1 = _mm256_cmp_ps::<_CMP_EQ_OQ>(nf, one);
+    let base = _mm256_blendv_ps(_mm256_sub_ps(lam, fast_log2(nf)), lam, n1);
+    // probe_density > 1 (and max_aniso > 1): the dense scheme on the true
+    // footprint, `footprint::dense_plan` operation by operation.
+    let (mf, base, maju, majv, dense) = if dens > 1.0 && amax > 1 {
+        let p = _mm256_add_ps(_mm256_mul_ps(ax, ax), _mm256_mul_ps(bx, bx));
+        let q = _mm256_add_ps(_mm256_mul_ps(ax, ay), _mm256_mul_ps(bx, by));
+        let r = _mm256_add_ps(_mm256_mul_ps(ay, ay), _mm256_mul_ps(by, by));
+        let half = _mm256_mul_ps(f!(0.5), _mm256_sub_ps(p, r));
+        let disc = _mm256_sqrt_ps(_mm256_add_ps(_mm256_mul_ps(half, half), _mm256_mul_ps(q, q)));
+        let l1 = _mm256_add_ps(_mm256_mul_ps(f!(0.5), _mm256_add_ps(p, r)), disc);
+        let ok = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(l1, zero), _mm256_cmp_ps::<_CMP_LT_OQ>(l1, inf));
+        let dense = _mm256_and_ps(ok, lamfin);
+        let smax = _mm256_sqrt_ps(l1);
+        let det = _mm256_sub_ps(_mm256_mul_ps(ax, by), _mm256_mul_ps(ay, bx));
+        let smin = _mm256_min_ps(_mm256_div_ps(abs(det), smax), smax);
+        let wide = _mm256_cmp_ps::<_CMP_GT_OQ>(_mm256_mul_ps(smin, af), smax);
+        let ratio = _mm256_blendv_ps(af, _mm256_div_ps(smax, smin), wide);
+        let dm = _mm256_ceil_ps(_mm256_mul_ps(f!(dens), ratio));
+        let dm = _mm256_min_ps(_mm256_max_ps(dm, one), f!(MAX_PROBES as f32));
+        let db = _mm256_sub_ps(_mm256_mul_ps(f!(0.5), fast_log2(l1)), fast_log2(ratio));
+        let db = _mm256_add_ps(db, f!(crate::footprint::DENSE_LEVEL_BIAS));
+        let pr = _mm256_cmp_ps::<_CMP_GE_OQ>(p, r);
+        let v0 = _mm256_blendv_ps(q, _mm256_sub_ps(l1, r), pr);
+        let v1 = _mm256_blendv_ps(_mm256_sub_ps(l1, p), q, pr);
+        let mv = _mm256_max_ps(abs(v0), abs(v1));
+        let good = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(mv, zero), _mm256_cmp_ps::<_CMP_LT_OQ>(mv, inf));
+        let s0 = _mm256_div_ps(v0, mv);
+        let s1 = _mm256_div_ps(v1, mv);
+        let nn = _mm256_sqrt_ps(_mm256_add_ps(_mm256_mul_ps(s0, s0), _mm256_mul_ps(s1, s1)));
+        let e0 = _mm256_blendv_ps(one, _mm256_div_ps(s0, nn), good);
+        let e1 = _mm256_blendv_ps(zero, _mm256_div_ps(s1, nn), good);
+        let du = _mm256_div_ps(_mm256_mul_ps(e0, smax), k.w0f);
+        let dv = _mm256_div_ps(_mm256_mul_ps(e1, smax), k.h0f);
+        (
+            _mm256_blendv_ps(nf, dm, dense),
+            _mm256_blendv_ps(base, db, dense),
+            _mm256_blendv_ps(maju, du, dense),
+            _mm256_blendv_ps(majv, dv, dense),
+            dense,
+        )
+    } else {
+        (nf, base, maju, majv, zero)
+    };
+    let l = _mm256_add_ps(base, k.bias);
+    let lp = _mm256_blendv_ps(
+        _mm256_min_ps(_mm256_max_ps(l, k.min_lod), k.max_lod),
+        l,
+        _mm256_cmp_ps::<_CMP_UNORD_Q>(l, l),
+    );
+    let (d, frac, two) = choose(k, lp);
+    let la = level(k, d);
+    let lb = level(k, _mm256_min_epi32(_mm256_add_epi32(d, i!(1)), i!(k.q)));
+    let two = _mm256_and_ps(two, fin);
+    let inv = _mm256_div_ps(one, _mm256_blendv_ps(_mm256_add_ps(mf, one), mf, dense));
+    let w = _mm256_div_ps(one, mf);
+    let single = _mm256_cmp_ps::<_CMP_EQ_OQ>(mf, one);
+    let mi = _mm256_and_si256(_mm256_cvttps_epi32(mf), _mm256_castps_si256(fin));
+    let mut ms = [0i32; L];
+    _mm256_storeu_si256(ms.as_mut_ptr() as *mut _, mi);
+    let mmax = ms.iter().copied().max().unwrap_or(0);
+    let mut acc = [_mm256_setzero_ps(); 4];
+    for i in 1..=mmax {
+        let active = _mm256_castsi256_ps(_mm256_cmpgt_epi32(mi, i!(i - 1)));
+        let fi = f!(i as f32);
+        let t = _mm256_blendv_ps(fi, _mm256_sub_ps(fi, f!(0.5)), dense);
+        let t = _mm256_sub_ps(_mm256_mul_ps(t, inv), f!(0.5));
+        let uu = _mm256_blendv_ps(_mm256_add_ps(u0, _mm256_mul_ps(t, maju)), u0, single);
+        let vv = _mm256_blendv_ps(_mm256_add_ps(v0, _mm256_mul_ps(t, majv)), v0, single);
+        let uu = _mm256_and_ps(reduce(k.wu, uu), active);
+        let vv = _mm256_and_ps(reduce(k.wv, vv), active);
+        let mut px = recon::<true, SRGB, A>(k, &la, uu, vv, _mm256_castps_si256(active));
+        let t2 = _mm256_and_ps(active, two);
+        let t2bits = _mm256_movemask_ps(t2);
+        if t2bits != 0 {
+            let pb = recon::<true, SRGB, A>(k, &lb, uu, vv, _mm256_castps_si256(t2));
+            let bl = lerp4::<A>(frac, px, pb);
+            for ch in 0..nch(A) {
+                px[ch] = _mm256_blendv_ps(px[ch], bl[ch], t2);
+            }
+        }
+        cnt.l1 += _mm256_movemask_ps(active).count_ones() as u64;
+        cnt.l2 += t2bits.count_ones() as u64;
+        for ch in 0..nch(A) {
+            acc[ch] = _mm256_blendv_ps(acc[ch], _mm256_fmadd_ps(w, px[ch], acc[ch]), active);
+        }
+    }
+    let twobits = _mm256_movemask_ps(two);
+    for (lane, &m) in ms.iter().enumerate() {
+        let m = m as u64;
+        cnt.probes += m;
+        if m > 1 {
+            cnt.weights += m;
+        }
+        if lane < valid {
+            if let Some(p) = cnt.profile.as_mut() {
+                let tw = ((twobits >> lane) & 1) as u64;
+                let levels = m * (1 + tw);
+                p.record_n([4 * levels, 3 * levels + m * tw, if m > 1 { m } else { 0 }, m], 1);
+            }
+        }
+    }
+    for ch in 0..nch(A) {
+        let x = if k.scale[ch] == 1.0 { acc[ch] } else { _mm256_mul_ps(acc[ch], f!(k.scale[ch])) };
+        acc[ch] = _mm256_and_ps(x, fin);
+    }
+    store(acc, dst, c);
 }

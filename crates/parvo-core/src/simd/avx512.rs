@@ -814,13 +814,49 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
     let lamfin = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(lam), inf);
     let nf = _mm512_mask_mov_ps(one, lamfin, nf);
     let n1 = _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(nf, one);
-    // probe_density > 1 (and N > 1): M = ceil(d N), midpoints, lambda' + 1/4.
-    let dense: __mmask16 = if dens > 1.0 { !n1 } else { 0 };
-    let dm = _mm512_roundscale_ps::<{ _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC }>(_mm512_mul_ps(f!(dens), nf));
-    let dm = _mm512_min_ps(_mm512_max_ps(dm, one), f!(MAX_PROBES as f32));
-    let mf = _mm512_mask_mov_ps(nf, dense, dm);
     let base = _mm512_mask_sub_ps(lam, !n1, lam, fast_log2(nf));
-    let base = _mm512_mask_add_ps(base, dense, base, f!(crate::footprint::DENSE_LEVEL_BIAS));
+    // probe_density > 1 (and max_aniso > 1): the dense scheme on the true
+    // footprint, `footprint::dense_plan` operation by operation.
+    let (mf, base, maju, majv, dense) = if dens > 1.0 && amax > 1 {
+        let p = _mm512_add_ps(_mm512_mul_ps(ax, ax), _mm512_mul_ps(bx, bx));
+        let q = _mm512_add_ps(_mm512_mul_ps(ax, ay), _mm512_mul_ps(bx, by));
+        let r = _mm512_add_ps(_mm512_mul_ps(ay, ay), _mm512_mul_ps(by, by));
+        let half = _mm512_mul_ps(f!(0.5), _mm512_sub_ps(p, r));
+        let disc = _mm512_sqrt_ps(_mm512_add_ps(_mm512_mul_ps(half, half), _mm512_mul_ps(q, q)));
+        let l1 = _mm512_add_ps(_mm512_mul_ps(f!(0.5), _mm512_add_ps(p, r)), disc);
+        let ok = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(l1, _mm512_setzero_ps()) & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(l1, inf);
+        let dense = ok & lamfin;
+        let smax = _mm512_sqrt_ps(l1);
+        let det = _mm512_sub_ps(_mm512_mul_ps(ax, by), _mm512_mul_ps(ay, bx));
+        let smin = _mm512_min_ps(_mm512_div_ps(_mm512_abs_ps(det), smax), smax);
+        let wide = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(_mm512_mul_ps(smin, af), smax);
+        let ratio = _mm512_mask_div_ps(af, wide, smax, smin);
+        let dm = _mm512_roundscale_ps::<{ _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC }>(_mm512_mul_ps(f!(dens), ratio));
+        let dm = _mm512_min_ps(_mm512_max_ps(dm, one), f!(MAX_PROBES as f32));
+        let db = _mm512_sub_ps(_mm512_mul_ps(f!(0.5), fast_log2(l1)), fast_log2(ratio));
+        let db = _mm512_add_ps(db, f!(crate::footprint::DENSE_LEVEL_BIAS));
+        let pr = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(p, r);
+        let v0 = _mm512_mask_mov_ps(q, pr, _mm512_sub_ps(l1, r));
+        let v1 = _mm512_mask_mov_ps(_mm512_sub_ps(l1, p), pr, q);
+        let mv = _mm512_max_ps(_mm512_abs_ps(v0), _mm512_abs_ps(v1));
+        let good = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(mv, _mm512_setzero_ps()) & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(mv, inf);
+        let s0 = _mm512_div_ps(v0, mv);
+        let s1 = _mm512_div_ps(v1, mv);
+        let nn = _mm512_sqrt_ps(_mm512_add_ps(_mm512_mul_ps(s0, s0), _mm512_mul_ps(s1, s1)));
+        let e0 = _mm512_mask_div_ps(one, good, s0, nn);
+        let e1 = _mm512_mask_div_ps(_mm512_setzero_ps(), good, s1, nn);
+        let du = _mm512_div_ps(_mm512_mul_ps(e0, smax), k.w0f);
+        let dv = _mm512_div_ps(_mm512_mul_ps(e1, smax), k.h0f);
+        (
+            _mm512_mask_mov_ps(nf, dense, dm),
+            _mm512_mask_mov_ps(base, dense, db),
+            _mm512_mask_mov_ps(maju, dense, du),
+            _mm512_mask_mov_ps(majv, dense, dv),
+            dense,
+        )
+    } else {
+        (nf, base, maju, majv, 0)
+    };
     let l = _mm512_add_ps(base, k.bias);
     let lp = _mm512_mask_mov_ps(
         _mm512_min_ps(_mm512_max_ps(l, k.min_lod), k.max_lod),

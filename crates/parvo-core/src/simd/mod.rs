@@ -17,8 +17,9 @@
 //! the second level enabled by mask, a lane that does not reads nothing there,
 //! and a step where no lane needs a second level skips it.
 //!
+//! The footprint filter aniso has kernels on both (its probes are trilinear).
 //! Everything else (16-bit and float textures, 1- and 2-channel storage,
-//! the cubics, the footprint filters) runs on the scalar path, as does every call on a CPU without AVX2
+//! the cubics, the other footprint filters) runs on the scalar path, as does every call on a CPU without AVX2
 //! and FMA. `crate::Backend` chooses; `PARVO_BACKEND` overrides `Auto`.
 
 #![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
@@ -60,7 +61,7 @@ pub(crate) struct Plan<'a> {
     pub srgb: bool,
     /// Output channels per sample: 3 or 4.
     pub channels: usize,
-    /// The aniso filter (trilinear probes, AVX-512 only): max_aniso and probe_density.
+    /// The aniso filter (trilinear probes; AVX-512 and AVX2): max_aniso and probe_density.
     pub aniso: Option<(u32, f32)>,
     /// Record every sample's counters (aniso: per lane; the GL filters derive
     /// theirs from the totals).
@@ -156,6 +157,7 @@ fn chunk(be: Backend, p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut 
         // SAFETY: `cpu_backend` only returns a kernel whose CPU features were detected.
         match be {
             Backend::Avx512 => return unsafe { avx512::chunk(p, uv, lod, out) },
+            Backend::Avx2 if p.aniso.is_some() => return unsafe { avx2::aniso_chunk(p, uv, lod, out) },
             Backend::Avx2 => return (unsafe { avx2::chunk(p, uv, lod, out) }, None),
             _ => {}
         }

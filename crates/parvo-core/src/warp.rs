@@ -1,0 +1,757 @@
+//! Projective image warps (homographies; affine maps are the case with last
+//! row (0, 0, 1)): per output pixel the source point and the analytic
+//! Jacobian of the map, filtered by the batch sampler, and the result encoded
+//! straight into the caller's output (f32, u8 or u16) while it is still in
+//! the cache. Pure computation.
+//!
+//! Pixel convention (OpenCV's): output pixel (col, row) and source pixel
+//! (x, y) have their centres at integers. The map is
+//! (p, q, w) = M (col, row, 1), (x, y) = (p / w, q / w); the sampler sees
+//! u = (x + 0.5) / W, v = (y + 0.5) / H (mission.md "Conventions") and the
+//! derivatives duv_dx = d(u, v)/dcol, duv_dy = d(u, v)/drow, exactly:
+//! du/dcol = (Mn[0][0] - u M[2][0]) / w with Mn the map in normalised units.
+
+use crate::error::{Error, Result};
+use crate::lod::lambda_base;
+use crate::sample::{Lod, Sampler, Stats};
+use crate::srgb;
+use crate::texture::{colour_channels, Texture};
+use crate::Filter;
+use rayon::prelude::*;
+
+/// Output pixels per parallel task (and per call of the batch sampler): the
+/// coordinates, derivatives and the float result of a task stay in L2.
+const CHUNK: usize = 4096;
+
+/// Largest output accepted, in pixels.
+pub const MAX_OUTPUT_PIXELS: u64 = 1 << 28;
+
+/// What to compute: the map, the output size, the sampler and the fill value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarpParams {
+    /// Output pixel -> source pixel, row-major 3 x 3, any non-zero scale.
+    pub map: [[f64; 3]; 3],
+    pub rows: u32,
+    pub cols: u32,
+    pub sampler: Sampler,
+    /// Pass the Jacobian to the sampler (false: no derivatives, level 0, as
+    /// the point filters need).
+    pub derivatives: bool,
+    /// Source points exist only where `side * w > 0` (+1 or -1: the side of the
+    /// horizon the image lies on); other pixels are beyond the horizon.
+    pub side: f64,
+    /// Linear value per channel of pixels without a source point (beyond the
+    /// horizon or non-finite), encoded like every other output value.
+    pub cval: [f32; 4],
+    /// GL's magnification rule for `ewa` (whose Gaussian blurs at 1:1): bilinear
+    /// where lambda <= 0, ewa where lambda >= 1, blended linearly in lambda between.
+    pub ewa_magnify_bilinear: bool,
+}
+
+/// Where the result goes: `rows * cols * channels` values, row-major,
+/// channels interleaved.
+pub enum WarpOutput<'a> {
+    /// Values in the image's units: sRGB-encoded (colour channels of sRGB
+    /// textures; no clamping) and multiplied by `scale` (255 for 8-bit images
+    /// written as floats, 1 for float images).
+    F32 { data: &'a mut [f32], scale: f32 },
+    /// Rounded to nearest and clipped; sRGB textures get the nearest sRGB code.
+    U8(&'a mut [u8]),
+    /// Rounded to nearest and clipped (sRGB: encoded, then rounded).
+    U16(&'a mut [u16]),
+}
+
+/// The map in normalised units: rows 0 and 1 give (u w, v w), row 2 gives w.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NormMap {
+    n: [[f64; 3]; 3],
+    side: f64,
+}
+
+impl NormMap {
+    pub(crate) fn new(m: &[[f64; 3]; 3], width: u32, height: u32, side: f64) -> NormMap {
+        // Scale so that the w row is O(1) (conditioning only; the map is projective).
+        let s = m[2].iter().fold(0.0f64, |a, &x| a.max(x.abs()));
+        let s = if s > 0.0 && s.is_finite() { 1.0 / s } else { 1.0 };
+        let (w, h) = (width as f64, height as f64);
+        let mut n = [[0.0; 3]; 3];
+        for j in 0..3 {
+            let r2 = m[2][j] * s;
+            n[0][j] = (m[0][j] * s + 0.5 * r2) / w;
+            n[1][j] = (m[1][j] * s + 0.5 * r2) / h;
+            n[2][j] = r2;
+        }
+        NormMap { n, side: if side < 0.0 { -1.0 } else { 1.0 } }
+    }
+
+    /// uv and its derivatives along col and row at output pixel (col, row);
+    /// None beyond the horizon or where they are not finite.
+    #[cfg(test)]
+    pub(crate) fn at(&self, col: f64, row: f64) -> Option<([f32; 2], [f32; 2], [f32; 2])> {
+        let n = &self.n;
+        let w = n[2][0] * col + n[2][1] * row + n[2][2];
+        if !(w * self.side > 0.0) {
+            return None;
+        }
+        let iw = 1.0 / w;
+        let u = (n[0][0] * col + n[0][1] * row + n[0][2]) * iw;
+        let v = (n[1][0] * col + n[1][1] * row + n[1][2]) * iw;
+        let dx = [(n[0][0] - u * n[2][0]) * iw, (n[1][0] - v * n[2][0]) * iw];
+        let dy = [(n[0][1] - u * n[2][1]) * iw, (n[1][1] - v * n[2][1]) * iw];
+        let uv = [u as f32, v as f32];
+        let (dx, dy) = ([dx[0] as f32, dx[1] as f32], [dy[0] as f32, dy[1] as f32]);
+        let all = uv[0] + uv[1] + dx[0] + dx[1] + dy[0] + dy[1];
+        if all.is_finite() {
+            Some((uv, dx, dy))
+        } else {
+            None
+        }
+    }
+}
+
+impl NormMap {
+    /// Pixels (col0 .. col0 + uv.len(), row): uv, and the derivatives when `dx`/`dy`
+    /// are not empty; pixels without a source point get NaN uv and zero derivatives.
+    /// Returns how many those are. Same arithmetic as [`NormMap::at`], written as
+    /// straight-line loops over slices that the compiler vectorises.
+    fn row(&self, row: f64, col0: usize, uv: &mut [[f32; 2]], dx: &mut [[f32; 2]], dy: &mut [[f32; 2]]) -> usize {
+        let n = &self.n;
+        let (a, b, c) = (n[2][1] * row + n[2][2], n[0][1] * row + n[0][2], n[1][1] * row + n[1][2]);
+        let derivs = !dx.is_empty();
+        let mut bad = 0usize;
+        for (k, e) in uv.iter_mut().enumerate() {
+            let col = (col0 + k) as f64;
+            let w = n[2][0] * col + a;
+            let iw = 1.0 / w;
+            let u = (n[0][0] * col + b) * iw;
+            let v = (n[1][0] * col + c) * iw;
+            let q = [u as f32, v as f32];
+            let ok = w * self.side > 0.0 && (q[0] + q[1]).is_finite();
+            *e = if ok { q } else { [f32::NAN; 2] };
+            bad += !ok as usize;
+            if derivs {
+                let ddx = [((n[0][0] - u * n[2][0]) * iw) as f32, ((n[1][0] - v * n[2][0]) * iw) as f32];
+                let ddy = [((n[0][1] - u * n[2][1]) * iw) as f32, ((n[1][1] - v * n[2][1]) * iw) as f32];
+                let fin = (ddx[0] + ddx[1] + ddy[0] + ddy[1]).is_finite();
+                // A non-finite Jacobian at a finite point: treat the pixel as having no source.
+                if ok && !fin {
+                    *e = [f32::NAN; 2];
+                    bad += 1;
+                }
+                let keep = ok && fin;
+                dx[k] = if keep { ddx } else { [0.0; 2] };
+                dy[k] = if keep { ddy } else { [0.0; 2] };
+            }
+        }
+        bad
+    }
+}
+
+/// The source pixel (x, y) of output pixel (col, row) under `m`, or None where
+/// w = 0 or the result is not finite.
+pub fn map_point(m: &[[f64; 3]; 3], col: f64, row: f64) -> Option<[f64; 2]> {
+    let w = m[2][0] * col + m[2][1] * row + m[2][2];
+    let x = (m[0][0] * col + m[0][1] * row + m[0][2]) / w;
+    let y = (m[1][0] * col + m[1][1] * row + m[1][2]) / w;
+    (x.is_finite() && y.is_finite()).then_some([x, y])
+}
+
+/// The Jacobian of the map at (col, row) in pixels per pixel:
+/// `J[i][j]` = d(source_i)/d(output_j), source = (x, y), output = (col, row).
+pub fn map_jacobian(m: &[[f64; 3]; 3], col: f64, row: f64) -> Option<[[f64; 2]; 2]> {
+    let [x, y] = map_point(m, col, row)?;
+    let w = m[2][0] * col + m[2][1] * row + m[2][2];
+    Some([
+        [(m[0][0] - x * m[2][0]) / w, (m[0][1] - x * m[2][1]) / w],
+        [(m[1][0] - y * m[2][0]) / w, (m[1][1] - y * m[2][1]) / w],
+    ])
+}
+
+fn check(tex: &Texture, p: &WarpParams, out_len: usize) -> Result<()> {
+    p.sampler.validate()?;
+    if p.map.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(Error::arg("H", "has non-finite entries"));
+    }
+    if p.map[2].iter().all(|&x| x == 0.0) {
+        return Err(Error::arg("H", "last row is zero: no pixel has a source point"));
+    }
+    let px = p.rows as u64 * p.cols as u64;
+    if px == 0 || px > MAX_OUTPUT_PIXELS {
+        return Err(Error::arg(
+            "output_shape",
+            format!("{} x {} pixels; need 1 to {MAX_OUTPUT_PIXELS} pixels", p.rows, p.cols),
+        ));
+    }
+    if p.cval.iter().any(|x| !x.is_finite()) {
+        return Err(Error::arg("cval", "must be finite"));
+    }
+    let need = px as usize * tex.channels() as usize;
+    if out_len != need {
+        return Err(Error::arg(
+            "out",
+            format!("has {out_len} values, need {need} ({} x {} x {})", p.rows, p.cols, tex.channels()),
+        ));
+    }
+    Ok(())
+}
+
+/// Per-task scratch: coordinates, derivatives, invalid flags and linear results.
+#[derive(Default)]
+struct Scratch {
+    uv: Vec<[f32; 2]>,
+    dx: Vec<[f32; 2]>,
+    dy: Vec<[f32; 2]>,
+    bad: Vec<bool>,
+    lin: Vec<f32>,
+    aux: Vec<f32>,
+}
+
+/// sRGB encode without clamping (odd extension), as parvo.warp's float output.
+#[inline(always)]
+fn srgb_encode_f32(x: f32) -> f32 {
+    let a = x.abs();
+    let e = if a <= 0.0031308 { a * 12.92 } else { 1.055 * a.powf(1.0 / 2.4) - 0.055 };
+    e.copysign(x)
+}
+
+/// How samples are filtered and what pixels without a source get: the part
+/// of [`WarpParams`] that [`remap_encoded`] shares.
+#[derive(Debug, Clone, Copy)]
+struct Filtering {
+    sampler: Sampler,
+    derivatives: bool,
+    cval: [f32; 4],
+    ewa_magnify_bilinear: bool,
+}
+
+/// Sample one block (uv, optional derivatives, pixels to fill with cval) into
+/// `lin` (linear floats, channels interleaved).
+fn sample_block(
+    tex: &Texture,
+    f: &Filtering,
+    uv: &[[f32; 2]],
+    d: Option<(&[[f32; 2]], &[[f32; 2]])>,
+    bad: &[bool],
+    aux: &mut Vec<f32>,
+    lin: &mut [f32],
+) -> Result<Stats> {
+    let c = tex.channels() as usize;
+    let lod = match d {
+        Some((dx, dy)) if f.derivatives => Lod::Derivatives { duv_dx: dx, duv_dy: dy },
+        _ => Lod::Base,
+    };
+    let mut st = tex.sample(&f.sampler, uv, lod, lin)?;
+    if let (true, Filter::Ewa, Some((dx, dy))) = (f.ewa_magnify_bilinear && f.derivatives, f.sampler.filter, d) {
+        st.add(&blend_bilinear(tex, f, uv, dx, dy, aux, lin)?);
+    }
+    // (`bad` is empty when no pixel of the block needs cval.)
+    for (px, &b) in lin.chunks_exact_mut(c).zip(bad) {
+        if b {
+            px.copy_from_slice(&f.cval[..c]);
+        }
+    }
+    Ok(st)
+}
+
+/// Encode linear floats into the output block, per its type (see [`WarpOutput`]).
+#[inline(always)]
+fn encode_f32(o: &mut [f32], c: usize, colour: usize, scale: f32) {
+    for px in o.chunks_exact_mut(c) {
+        for (ch, x) in px.iter_mut().enumerate() {
+            let e = if ch < colour { srgb_encode_f32(*x) } else { *x };
+            *x = e * scale;
+        }
+    }
+}
+
+/// Tables of the nearest-code sRGB encoder: for bin i = floor(l * 4096) the code
+/// nearest to its lower end, and the midpoints between consecutive decoded codes
+/// (NaN after the last). Bins are narrower than any code step in linear light,
+/// so the nearest code of l is bin code + (l >= next midpoint): one lookup and one
+/// compare, no branch; equal to [`srgb::linear_to_srgb8`] (tested).
+struct Srgb8Enc {
+    code: [u8; 4097],
+    mid: [f32; 256],
+}
+
+fn srgb8_enc() -> &'static Srgb8Enc {
+    static T: std::sync::OnceLock<Srgb8Enc> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        let dec = srgb::srgb8_table();
+        // NaN after the last code: the compare is never true there.
+        let mut mid = [f32::NAN; 256];
+        for i in 0..255 {
+            mid[i] = ((dec[i] as f64 + dec[i + 1] as f64) * 0.5) as f32;
+        }
+        let mut code = [0u8; 4097];
+        for (i, e) in code.iter_mut().enumerate() {
+            *e = srgb::linear_to_srgb8(i as f32 / 4096.0);
+        }
+        Srgb8Enc { code, mid }
+    })
+}
+
+#[inline(always)]
+fn srgb8_fast(t: &Srgb8Enc, l: f32) -> u8 {
+    // NaN and negatives -> bin 0 (code 0, and NaN fails the compare); >= 1 -> the last bin.
+    // (max/min drop NaN, so the value is in 0..=4096 and the unchecked cast is sound.)
+    let x = (l * 4096.0).max(0.0).min(4096.0);
+    let c = t.code[unsafe { x.to_int_unchecked::<u32>() } as usize];
+    c + (t.mid[c as usize] <= l) as u8
+}
+
+fn encode_u8(o: &mut [u8], lin: &[f32], c: usize, colour: usize) {
+    let t = srgb8_enc();
+    match (c, colour) {
+        (_, 0) => {
+            for (d, l) in o.iter_mut().zip(lin) {
+                *d = unorm8(*l);
+            }
+        }
+        (1, _) => encode_u8_n::<1, 1>(o, lin, t),
+        (2, _) => encode_u8_n::<2, 1>(o, lin, t),
+        (3, _) => encode_u8_n::<3, 3>(o, lin, t),
+        _ => encode_u8_n::<4, 3>(o, lin, t),
+    }
+}
+
+#[inline(always)]
+fn encode_u8_n<const C: usize, const K: usize>(o: &mut [u8], lin: &[f32], t: &Srgb8Enc) {
+    for (d, l) in o.chunks_exact_mut(C).zip(lin.chunks_exact(C)) {
+        for ch in 0..C {
+            d[ch] = if ch < K { srgb8_fast(t, l[ch]) } else { unorm8(l[ch]) };
+        }
+    }
+}
+
+fn encode_u16(o: &mut [u16], lin: &[f32], c: usize, colour: usize) {
+    for (d, l) in o.chunks_exact_mut(c).zip(lin.chunks_exact(c)) {
+        for ch in 0..c {
+            d[ch] = unorm16(if ch < colour { srgb_encode_f32(l[ch]) } else { l[ch] });
+        }
+    }
+}
+
+fn sum(a: Result<Stats>, b: Result<Stats>) -> Result<Stats> {
+    let (mut a, b) = (a?, b?);
+    a.add(&b);
+    Ok(a)
+}
+
+/// The parallel driver: blocks of [`CHUNK`] output pixels; `block(s, base, n, lin)`
+/// samples pixels base..base + n into `lin`; the result is encoded into `out` at once.
+fn drive<B>(tex: &Texture, out: WarpOutput<'_>, block: B) -> Result<Stats>
+where
+    B: Fn(&mut Scratch, usize, usize, &mut [f32]) -> Result<Stats> + Sync,
+{
+    let c = tex.channels() as usize;
+    let colour = if tex.srgb() { colour_channels(tex.channels()) as usize } else { 0 };
+    // The float result of a block of an integer output: a per-task buffer, reused.
+    let via_lin = |s: &mut Scratch, base: usize, n: usize| -> Result<(Stats, Vec<f32>)> {
+        let mut lin = std::mem::take(&mut s.lin);
+        lin.resize(n * c, 0.0);
+        let st = block(s, base, n, &mut lin)?;
+        Ok((st, lin))
+    };
+    match out {
+        WarpOutput::F32 { data, scale } => data
+            .par_chunks_mut(CHUNK * c)
+            .enumerate()
+            .map_init(Scratch::default, |s, (ci, o)| {
+                let st = block(s, ci * CHUNK, o.len() / c, o)?;
+                encode_f32(o, c, colour, scale);
+                Ok(st)
+            })
+            .reduce(|| Ok(Stats::default()), sum),
+        WarpOutput::U8(data) => data
+            .par_chunks_mut(CHUNK * c)
+            .enumerate()
+            .map_init(Scratch::default, |s, (ci, o)| {
+                let (st, lin) = via_lin(s, ci * CHUNK, o.len() / c)?;
+                encode_u8(o, &lin, c, colour);
+                s.lin = lin;
+                Ok(st)
+            })
+            .reduce(|| Ok(Stats::default()), sum),
+        WarpOutput::U16(data) => data
+            .par_chunks_mut(CHUNK * c)
+            .enumerate()
+            .map_init(Scratch::default, |s, (ci, o)| {
+                let (st, lin) = via_lin(s, ci * CHUNK, o.len() / c)?;
+                encode_u16(o, &lin, c, colour);
+                s.lin = lin;
+                Ok(st)
+            })
+            .reduce(|| Ok(Stats::default()), sum),
+    }
+}
+
+fn out_len(out: &WarpOutput<'_>) -> usize {
+    match out {
+        WarpOutput::F32 { data, .. } => data.len(),
+        WarpOutput::U8(d) => d.len(),
+        WarpOutput::U16(d) => d.len(),
+    }
+}
+
+/// Warp `tex` through the projective map of `p` into `out`, in parallel over
+/// blocks of output pixels (rayon). Returns the sampler's cost counters.
+pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Result<Stats> {
+    check(tex, p, out_len(&out))?;
+    let nm = NormMap::new(&p.map, tex.width(), tex.height(), p.side);
+    let f = Filtering {
+        sampler: p.sampler,
+        derivatives: p.derivatives,
+        cval: p.cval,
+        ewa_magnify_bilinear: p.ewa_magnify_bilinear,
+    };
+    let cols = p.cols as usize;
+    drive(tex, out, |s, base, n, lin| {
+        s.uv.resize(n, [0.0; 2]);
+        let nd = if p.derivatives { n } else { 0 };
+        s.dx.resize(nd, [0.0; 2]);
+        s.dy.resize(nd, [0.0; 2]);
+        let mut bad = 0;
+        let mut i = 0;
+        while i < n {
+            let (row, col) = ((base + i) / cols, (base + i) % cols);
+            let m = (cols - col).min(n - i);
+            let (dx, dy) =
+                if p.derivatives { (&mut s.dx[i..i + m], &mut s.dy[i..i + m]) } else { (&mut [][..], &mut [][..]) };
+            bad += nm.row(row as f64, col, &mut s.uv[i..i + m], dx, dy);
+            i += m;
+        }
+        s.bad.clear();
+        if bad > 0 {
+            s.bad.extend(s.uv.iter().map(|q| q[0].is_nan()));
+        }
+        let Scratch { uv, dx, dy, bad, aux, .. } = s;
+        let d = p.derivatives.then_some((&dx[..], &dy[..]));
+        sample_block(tex, &f, uv, d, bad, aux, lin)
+    })
+}
+
+/// Sample given coordinates (a remap's) and encode the result into `out` in
+/// one parallel pass (no float image of the whole output). Samples whose uv
+/// is not finite get `cval` (linear). `derivatives`: the Jacobian per sample
+/// in normalised units (None: level 0). `ewa_magnify_bilinear` as in [`WarpParams`].
+pub fn remap_encoded(
+    tex: &Texture,
+    sampler: &Sampler,
+    uv: &[[f32; 2]],
+    derivatives: Option<(&[[f32; 2]], &[[f32; 2]])>,
+    cval: [f32; 4],
+    ewa_magnify_bilinear: bool,
+    out: WarpOutput<'_>,
+) -> Result<Stats> {
+    sampler.validate()?;
+    let n = uv.len();
+    let need = n * tex.channels() as usize;
+    if out_len(&out) != need {
+        return Err(Error::arg("out", format!("has {} values, need {need} ({n} samples)", out_len(&out))));
+    }
+    if let Some((dx, dy)) = derivatives {
+        if dx.len() != n || dy.len() != n {
+            return Err(Error::arg("duv_dx/duv_dy", format!("{} and {} for {n} samples", dx.len(), dy.len())));
+        }
+    }
+    if cval.iter().any(|x| !x.is_finite()) {
+        return Err(Error::arg("cval", "must be finite"));
+    }
+    let f = Filtering { sampler: *sampler, derivatives: derivatives.is_some(), cval, ewa_magnify_bilinear };
+    drive(tex, out, |s, base, n, lin| {
+        let u = &uv[base..base + n];
+        s.bad.clear();
+        if u.iter().any(|p| !(p[0] + p[1]).is_finite()) {
+            s.bad.extend(u.iter().map(|p| !(p[0].is_finite() && p[1].is_finite())));
+        }
+        let d = derivatives.map(|(a, b)| (&a[base..base + n], &b[base..base + n]));
+        sample_block(tex, &f, u, d, &s.bad, &mut s.aux, lin)
+    })
+}
+
+/// GL's magnification rule on top of an ewa result in `lin`: where lambda < 1,
+/// blend towards bilinear (all of it at lambda <= 0).
+fn blend_bilinear(
+    tex: &Texture,
+    f: &Filtering,
+    uv: &[[f32; 2]],
+    dx: &[[f32; 2]],
+    dy: &[[f32; 2]],
+    aux: &mut Vec<f32>,
+    lin: &mut [f32],
+) -> Result<Stats> {
+    let c = tex.channels() as usize;
+    let (w0, h0) = (tex.width() as f32, tex.height() as f32);
+    let lp = f.sampler.lod;
+    let mut idx = Vec::new();
+    let mut t = Vec::new();
+    for (i, (&a, &b)) in dx.iter().zip(dy).enumerate() {
+        let lam = lp.apply(lambda_base(a, b, w0, h0));
+        // NaN lambda (no finite footprint) is treated as a point: bilinear.
+        if !(lam >= 1.0) {
+            idx.push(i);
+            t.push(if lam > 0.0 { lam } else { 0.0 });
+        }
+    }
+    if idx.is_empty() {
+        return Ok(Stats::default());
+    }
+    let sub: Vec<[f32; 2]> = idx.iter().map(|&i| uv[i]).collect();
+    aux.resize(sub.len() * c, 0.0);
+    let bil = Sampler { filter: Filter::Bilinear, ..f.sampler };
+    let st = tex.sample(&bil, &sub, Lod::Base, aux)?;
+    for (k, &i) in idx.iter().enumerate() {
+        let (e, b) = (&mut lin[i * c..i * c + c], &aux[k * c..k * c + c]);
+        for ch in 0..c {
+            e[ch] = b[ch] + t[k] * (e[ch] - b[ch]);
+        }
+    }
+    Ok(st)
+}
+
+#[inline(always)]
+fn unorm8(x: f32) -> u8 {
+    // Round half up of x * 255, clipped; NaN -> 0 (f32::max drops NaN, so the value
+    // is in 0..=255 and the unchecked cast is sound; the checked one does not vectorise).
+    let y = (x * 255.0 + 0.5).max(0.0).min(255.0);
+    unsafe { y.to_int_unchecked::<i32>() as u8 }
+}
+
+#[inline(always)]
+fn unorm16(x: f32) -> u16 {
+    let y = (x * 65535.0 + 0.5).max(0.0).min(65535.0);
+    // In 0..=65535, never NaN (as unorm8).
+    unsafe { y.to_int_unchecked::<i32>() as u16 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::TextureOptions;
+    use crate::Wrap;
+
+    fn homography() -> [[f64; 3]; 3] {
+        [[0.9, 0.2, 5.0], [-0.1, 1.3, 2.0], [0.0012, -0.0007, 1.0]]
+    }
+
+    #[test]
+    fn jacobian_equals_finite_differences() {
+        let m = homography();
+        for &(c, r) in &[(0.0, 0.0), (17.3, 4.5), (120.0, 80.0), (3.0, 250.0)] {
+            let j = map_jacobian(&m, c, r).unwrap();
+            let h = 1e-4;
+            let fd = |dc: f64, dr: f64| {
+                let a = map_point(&m, c + dc * h, r + dr * h).unwrap();
+                let b = map_point(&m, c - dc * h, r - dr * h).unwrap();
+                [(a[0] - b[0]) / (2.0 * h), (a[1] - b[1]) / (2.0 * h)]
+            };
+            let (dc, dr) = (fd(1.0, 0.0), fd(0.0, 1.0));
+            for i in 0..2 {
+                assert!((j[i][0] - dc[i]).abs() < 1e-7, "{j:?} {dc:?}");
+                assert!((j[i][1] - dr[i]).abs() < 1e-7, "{j:?} {dr:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn normalised_derivatives_are_the_pixel_jacobian_over_the_size() {
+        let m = homography();
+        let (w, h) = (64u32, 48u32);
+        let nm = NormMap::new(&m, w, h, 1.0);
+        for &(c, r) in &[(0.0, 0.0), (10.0, 31.0), (63.0, 47.0)] {
+            let (uv, dx, dy) = nm.at(c, r).unwrap();
+            let p = map_point(&m, c, r).unwrap();
+            let j = map_jacobian(&m, c, r).unwrap();
+            assert!((uv[0] as f64 - (p[0] + 0.5) / w as f64).abs() < 1e-6);
+            assert!((uv[1] as f64 - (p[1] + 0.5) / h as f64).abs() < 1e-6);
+            for (d, k) in [(dx, 0), (dy, 1)] {
+                assert!((d[0] as f64 - j[0][k] / w as f64).abs() < 1e-6 * (1.0 + j[0][k].abs()));
+                assert!((d[1] as f64 - j[1][k] / h as f64).abs() < 1e-6 * (1.0 + j[1][k].abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn identity_map_gives_texel_centres() {
+        let (w, h) = (7u32, 5u32);
+        let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let nm = NormMap::new(&id, w, h, 1.0);
+        for j in 0..h {
+            for i in 0..w {
+                let (uv, dx, dy) = nm.at(i as f64, j as f64).unwrap();
+                assert_eq!(uv, [(i as f32 + 0.5) / w as f32, (j as f32 + 0.5) / h as f32]);
+                assert_eq!(dx, [1.0 / w as f32, 0.0]);
+                assert_eq!(dy, [0.0, 1.0 / h as f32]);
+            }
+        }
+    }
+
+    fn noise(n: usize, seed: u32) -> Vec<u8> {
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                (x >> 24) as u8
+            })
+            .collect()
+    }
+
+    fn params(filter: Filter, rows: u32, cols: u32, map: [[f64; 3]; 3]) -> WarpParams {
+        WarpParams {
+            map,
+            rows,
+            cols,
+            sampler: Sampler::new(filter, Wrap::ClampToBorder),
+            derivatives: filter != Filter::Bilinear && filter != Filter::Nearest,
+            side: 1.0,
+            cval: [0.0; 4],
+            ewa_magnify_bilinear: true,
+        }
+    }
+
+    #[test]
+    fn identity_and_integer_translation_return_the_texels() {
+        let (w, h) = (37u32, 23u32);
+        for (c, srgb) in [(1u32, false), (3, true), (4, false)] {
+            let data = noise((w * h * c) as usize, 7 + c);
+            let t = Texture::from_u8(&data, w, h, c, TextureOptions { srgb, ..Default::default() }).unwrap();
+            for f in [Filter::Nearest, Filter::Bilinear, Filter::Trilinear, Filter::Aniso] {
+                let mut out = vec![0u8; data.len()];
+                let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+                warp_projective(&t, &params(f, h, w, id), WarpOutput::U8(&mut out)).unwrap();
+                assert_eq!(out, data, "{f:?} c={c}");
+                // Shift by (+3, -2): output (col, row) reads source (col + 3, row - 2).
+                let sh = [[1.0, 0.0, 3.0], [0.0, 1.0, -2.0], [0.0, 0.0, 1.0]];
+                warp_projective(&t, &params(f, h, w, sh), WarpOutput::U8(&mut out)).unwrap();
+                for r in 0..h as i64 {
+                    for col in 0..w as i64 {
+                        let (x, y) = (col + 3, r - 2);
+                        for ch in 0..c as usize {
+                            let o = out[((r * w as i64 + col) as usize) * c as usize + ch];
+                            let e = if x < w as i64 && y >= 0 {
+                                data[((y * w as i64 + x) as usize) * c as usize + ch]
+                            } else {
+                                0
+                            };
+                            assert_eq!(o, e, "{f:?} c={c} ({col}, {r})");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn beyond_the_horizon_gets_cval_and_outputs_agree() {
+        // w = 1 - col / 10: columns >= 10 have no source point.
+        let m = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.1, 0.0, 1.0]];
+        let data = noise(16 * 16 * 4, 3);
+        let t = Texture::from_u8(&data, 16, 16, 4, TextureOptions::default()).unwrap();
+        let mut p = params(Filter::Aniso, 8, 16, m);
+        p.cval = [0.25, 0.5, 0.75, 1.0];
+        let mut f = vec![0.0f32; 8 * 16 * 4];
+        let mut u = vec![0u8; 8 * 16 * 4];
+        warp_projective(&t, &p, WarpOutput::F32 { data: &mut f, scale: 1.0 }).unwrap();
+        warp_projective(&t, &p, WarpOutput::U8(&mut u)).unwrap();
+        for r in 0..8 {
+            for c in 10..16 {
+                let i = (r * 16 + c) * 4;
+                assert_eq!(&f[i..i + 4], &[0.25, 0.5, 0.75, 1.0]);
+            }
+        }
+        for (a, b) in f.iter().zip(&u) {
+            assert_eq!(unorm8(*a), *b);
+        }
+    }
+
+    #[test]
+    fn remap_of_the_maps_coordinates_equals_the_projective_warp() {
+        let m = homography();
+        let (w, h, rows, cols) = (40u32, 30u32, 13u32, 29u32);
+        let data = noise((w * h * 3) as usize, 11);
+        let t = Texture::from_u8(&data, w, h, 3, TextureOptions { srgb: true, ..Default::default() }).unwrap();
+        let nm = NormMap::new(&m, w, h, 1.0);
+        let (mut uv, mut dx, mut dy) = (vec![], vec![], vec![]);
+        for r in 0..rows {
+            for c in 0..cols {
+                let (a, b, d) = nm.at(c as f64, r as f64).unwrap();
+                uv.push(a);
+                dx.push(b);
+                dy.push(d);
+            }
+        }
+        for f in [Filter::Bilinear, Filter::Aniso, Filter::Ewa] {
+            let p = params(f, rows, cols, m);
+            let mut a = vec![0u8; (rows * cols * 3) as usize];
+            let mut b = a.clone();
+            warp_projective(&t, &p, WarpOutput::U8(&mut a)).unwrap();
+            let d = p.derivatives.then_some((&dx[..], &dy[..]));
+            remap_encoded(&t, &p.sampler, &uv, d, p.cval, true, WarpOutput::U8(&mut b)).unwrap();
+            assert_eq!(a, b, "{f:?}");
+        }
+    }
+
+    #[test]
+    fn ewa_with_the_magnification_rule_is_exact_on_the_identity() {
+        let (w, h) = (16u32, 16u32);
+        let data = noise((w * h) as usize, 5);
+        let t = Texture::from_u8(&data, w, h, 1, TextureOptions::default()).unwrap();
+        let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut out = vec![0u8; data.len()];
+        warp_projective(&t, &params(Filter::Ewa, h, w, id), WarpOutput::U8(&mut out)).unwrap();
+        assert_eq!(out, data);
+    }
+
+    #[test]
+    fn fast_srgb8_encoder_equals_the_core_one() {
+        let t = srgb8_enc();
+        for k in 0..=400_000u32 {
+            let l = k as f32 / 400_000.0;
+            assert_eq!(srgb8_fast(t, l), srgb::linear_to_srgb8(l), "{l}");
+        }
+        for &m in &t.mid[..255] {
+            for l in [m, f32::from_bits(m.to_bits() - 1), f32::from_bits(m.to_bits() + 1)] {
+                assert_eq!(srgb8_fast(t, l), srgb::linear_to_srgb8(l), "{l}");
+            }
+        }
+        for l in [f32::NAN, -1.0, -0.0, 1.0, 1.5, f32::INFINITY, f32::NEG_INFINITY] {
+            assert_eq!(srgb8_fast(t, l), srgb::linear_to_srgb8(l), "{l}");
+        }
+    }
+
+    #[test]
+    fn unorm_rounds_half_up_and_clips() {
+        for (x, e) in [(0.0, 0u8), (0.5 / 255.0 - 1e-6, 0), (0.5 / 255.0 + 1e-6, 1), (1.0, 255), (2.0, 255), (-1.0, 0)]
+        {
+            assert_eq!(unorm8(x), e, "{x}");
+        }
+        for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            assert_eq!(unorm8(x), if x == f32::INFINITY { 255 } else { 0 });
+            assert_eq!(unorm16(x), if x == f32::INFINITY { 65535 } else { 0 });
+        }
+        for k in 0..=255u32 {
+            assert_eq!(unorm8(k as f32 / 255.0), k as u8);
+        }
+        assert_eq!(unorm16(0.5), 32768);
+        assert_eq!(unorm16(1.0), 65535);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let t = Texture::from_u8(&[0; 16], 4, 4, 1, TextureOptions::default()).unwrap();
+        let id = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut out = vec![0u8; 16];
+        let mut p = params(Filter::Bilinear, 4, 4, id);
+        assert!(warp_projective(&t, &p, WarpOutput::U8(&mut out[..15])).is_err());
+        p.map[0][0] = f64::NAN;
+        assert!(warp_projective(&t, &p, WarpOutput::U8(&mut out)).is_err());
+        p.map = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]];
+        assert!(warp_projective(&t, &p, WarpOutput::U8(&mut out)).is_err());
+        p.map = id;
+        p.rows = 0;
+        assert!(warp_projective(&t, &p, WarpOutput::U8(&mut [])).is_err());
+    }
+}
