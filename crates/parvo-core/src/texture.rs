@@ -497,23 +497,28 @@ pub(crate) fn linear8_lut() -> &'static [f32; 256] {
 }
 
 /// Storage for the whole pyramid with level 0 copied (padded) from the caller's data.
-fn level0_storage<T: Copy + Default>(src: &[T], c: usize, sc: usize, one: T, total: usize) -> Vec<T> {
-    let mut v = Vec::with_capacity(total);
-    if c == sc {
-        v.extend_from_slice(src);
-    } else {
-        for px in src.chunks_exact(c) {
-            v.extend_from_slice(px);
-            v.extend(std::iter::repeat_n(one, sc - c));
-        }
-    }
-    v.resize(total, T::default());
+fn level0_storage<T: Copy + Default + Send + Sync>(src: &[T], c: usize, sc: usize, one: T, total: usize) -> Vec<T> {
+    // `vec![0; n]` is one calloc: the OS hands out zero pages lazily, so the
+    // levels above 0 cost nothing until written and level 0 is written once,
+    // in parallel blocks (a per-texel `extend` ran at ~5 ns/texel on RGB).
+    let mut v = vec![T::default(); total];
+    const BLOCK: usize = 1 << 15; // texels per task
+    let n0 = src.len() / c * sc;
+    v[..n0].par_chunks_mut(BLOCK * sc).zip(src.par_chunks(BLOCK * c)).for_each(|(d, s)| pad_copy(d, s, c, sc, one));
     v
 }
 
 fn pad_copy<T: Copy>(dst: &mut [T], src: &[T], c: usize, sc: usize, one: T) {
     if c == sc {
         dst.copy_from_slice(src);
+        return;
+    }
+    if (c, sc) == (3, 4) {
+        // The only padded case (RGB stored as RGBA): fixed sizes let it vectorise.
+        for (d, s) in dst.chunks_exact_mut(4).zip(src.chunks_exact(3)) {
+            let d: &mut [T; 4] = d.try_into().unwrap();
+            *d = [s[0], s[1], s[2], one];
+        }
         return;
     }
     for (d, s) in dst.chunks_exact_mut(sc).zip(src.chunks_exact(c)) {
