@@ -487,3 +487,30 @@ def test_bspline_smooths_and_mitchell_nearly_interpolates():
     assert t.sample(centre, filter="bicubic")[0] == pytest.approx(1.0, abs=1e-6)
     assert t.sample(centre, filter="bspline")[0] == pytest.approx((2 / 3) ** 2, abs=1e-6)
     assert t.sample(centre, filter="mitchell")[0] == pytest.approx((8 / 9) ** 2, abs=1e-6)
+
+
+def test_ewa_stays_within_its_cap_without_mipmaps():
+    # With only level 0 there is no coarser level to move a wide ellipse to:
+    # the filter must still read at most 2 x 2048 texels per sample.
+    rng = np.random.default_rng(7)
+    img = rng.random((300, 400, 3)).astype(np.float32)
+    t = parvo.Texture(img, mipmaps=False)
+    n = 64
+    uv = rng.random((n, 2)).astype(np.float32)
+    ang = rng.random(n) * np.pi
+    big = np.float32(0.3)  # ~100 texels: an ellipse of ~30,000 texels at level 0
+    dx = np.stack([np.cos(ang), np.sin(ang)], 1).astype(np.float32) * big
+    dy = np.stack([-np.sin(ang), np.cos(ang)], 1).astype(np.float32) * big * np.float32(0.5)
+    r, st = t.sample(uv, dx, dy, filter="ewa", wrap="repeat", max_aniso=16, stats=True)
+    assert st["texel_reads_max"] <= 4096, st["texel_reads_max"]
+    assert np.all(np.isfinite(r))
+    # Still a weighted average of the texture: inside its range, near its mean.
+    assert r.min() >= img.min() - 1e-6 and r.max() <= img.max() + 1e-6
+    assert np.abs(r - img.mean((0, 1))).max() < 0.1
+    # A small footprint is untouched by the cap: equal to the mipmapped texture's level-0 result.
+    t_mip = parvo.Texture(img)
+    small_dx = np.tile(np.float32([[1.5 / 400, 0]]), (n, 1))
+    small_dy = np.tile(np.float32([[0, 1.5 / 300]]), (n, 1))
+    a = t.sample(uv, small_dx, small_dy, filter="ewa", wrap="repeat", max_lod=0)
+    b = t_mip.sample(uv, small_dx, small_dy, filter="ewa", wrap="repeat", max_lod=0)
+    np.testing.assert_allclose(a, b, atol=1e-6)

@@ -527,6 +527,24 @@ impl<F: Fetch> Kernel<'_, F> {
                 _ => LevelChoice::One(d + 1),
             };
         }
+        // No level coarse enough (a texture without mipmaps, or a footprint far
+        // beyond the last level): shrink the ellipse about its centre until the
+        // finest level read fits the bound -- some aliasing, never unbounded cost.
+        // The area term scales with m, the perimeter terms with sqrt(m), so
+        // halving past the ratio converges in a few steps.
+        let fine = match choice {
+            LevelChoice::Magnify => 0,
+            LevelChoice::One(d) | LevelChoice::Two(d, _) => d as usize,
+        };
+        let mut m0 = m0;
+        for _ in 0..32 {
+            let bound = self.ewa_bound(fine, &m0);
+            if bound <= MAX_EWA_TEXELS_PER_LEVEL as f64 {
+                break;
+            }
+            let f = (0.5 * MAX_EWA_TEXELS_PER_LEVEL as f64 / bound).min(0.5);
+            m0 = Sym { p: m0.p * f, q: m0.q * f, r: m0.r * f };
+        }
         st.probes += 1;
         // Periodic modes reduce by whole periods. Under the clamps, moving a centre
         // that lies beyond the edge further out changes nothing once the whole
