@@ -70,28 +70,10 @@ REPO = Path(__file__).resolve().parents[1]
 ASSETS = REPO.parent / "shared" / "assets"
 SPONZA = ASSETS / "sponza" / "sponza.obj"
 HELMET = ASSETS / "gltf" / "2.0" / "DamagedHelmet" / "glTF" / "DamagedHelmet.gltf"
-SETTLE_S = 0.02
-GL_SRGB8_ALPHA8 = 0x8C43
 
 sys.path.insert(0, str(REPO / "bench"))
-from raster import cpu_model, gl_context, mvp_matrix, write_json_atomic  # noqa: E402
-
-
-def summary(times):
-    return {"median_s": statistics.median(times), "min_s": min(times), "runs_s": times}
-
-
-def time_round_robin(cases, runs):
-    for fn in cases.values():
-        fn()
-    times = {k: [] for k in cases}
-    for _ in range(runs):
-        for k, fn in cases.items():
-            time.sleep(SETTLE_S)
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    return {k: summary(v) for k, v in times.items()}
+from raster import (GL_SRGB8_ALPHA8, cpu_model, gl_context, mvp_matrix, time_round_robin,  # noqa: E402
+                    write_json_atomic)
 
 
 def uptime():

@@ -147,7 +147,7 @@ where
     let args: Vec<T> = args.into_iter().collect();
     // `parvo lecture` is written in Python (matplotlib): the package's `parvo`
     // command runs it before reaching here; the bare Rust binary says where it is.
-    if args.get(1).map(|a| a.clone().into() == std::ffi::OsString::from("lecture")) == Some(true) {
+    if args.get(1).is_some_and(|a| a.clone().into() == "lecture") {
         eprintln!("parvo: error: `parvo lecture` is part of the Python package: pip install parvo[lecture], then run `parvo lecture --out DIR` (or python -m parvo lecture --out DIR)");
         return 2;
     }

@@ -26,6 +26,44 @@ fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T>
         .map_err(|_| PyRuntimeError::new_err("internal error in parvo (a Rust panic was caught); please report it"))
 }
 
+/// The sampler state the bindings' sampling entry points take as strings.
+#[allow(clippy::too_many_arguments)]
+fn sampler_from(
+    filter: &str,
+    wrap_u: &str,
+    wrap_v: &str,
+    border: [f32; 4],
+    lod: LodParams,
+    max_aniso: u32,
+    spp: u32,
+    probe_density: f32,
+) -> PyResult<Sampler> {
+    Ok(Sampler {
+        filter: filter.parse::<Filter>().map_err(core_err)?,
+        wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
+        wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
+        border,
+        lod,
+        max_aniso,
+        spp,
+        probe_density,
+    })
+}
+
+/// Optional (N, 2) derivative arrays as texel-pair slices (C-contiguous required).
+type Pairs<'a> = Option<&'a [[f32; 2]]>;
+fn derivative_pairs<'a>(
+    duv_dx: &'a Option<PyReadonlyArray2<'_, f32>>,
+    duv_dy: &'a Option<PyReadonlyArray2<'_, f32>>,
+) -> PyResult<(Pairs<'a>, Pairs<'a>)> {
+    let dx = duv_dx.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
+    let dy = duv_dy.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
+    match (dx, dy) {
+        (Ok(a), Ok(b)) => Ok((a, b)),
+        _ => Err(PyValueError::new_err("duv_dx/duv_dy: must be C-contiguous")),
+    }
+}
+
 fn as_pairs(s: &[f32]) -> &[[f32; 2]] {
     let (pairs, rest) = s.as_chunks::<2>();
     debug_assert!(rest.is_empty());
@@ -39,7 +77,7 @@ struct TextureCore {
 
 fn options(srgb: bool, mip_filter: &str, max_texels: u64, mipmaps: bool) -> PyResult<TextureOptions> {
     let pyramid_filter: PyramidFilter = mip_filter.parse().map_err(core_err)?;
-    Ok(TextureOptions { srgb, mipmaps, pyramid_filter, limits: parvo_core::Limits { max_texels }, ..Default::default() })
+    Ok(TextureOptions { srgb, mipmaps, pyramid_filter, limits: parvo_core::Limits { max_texels } })
 }
 
 fn stats_dict<'py>(py: Python<'py>, st: &Stats, profile: Option<&CostProfile>) -> PyResult<Bound<'py, PyDict>> {
@@ -249,25 +287,11 @@ impl TextureCore {
         profile: bool,
         out: Option<Bound<'py, PyArray2<f32>>>,
     ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
-        let sampler = Sampler {
-            filter: filter.parse::<Filter>().map_err(core_err)?,
-            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
-            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
-            border,
-            lod: LodParams { lod_bias, min_lod, max_lod },
-            max_aniso,
-            spp,
-            probe_density,
-        };
+        let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams { lod_bias, min_lod, max_lod }, max_aniso, spp, probe_density)?;
         let n = uv.shape()[0];
         let c = self.inner.channels() as usize;
         let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
-        let dx = duv_dx.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
-        let dy = duv_dy.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
-        let (dx, dy) = match (dx, dy) {
-            (Ok(a), Ok(b)) => (a, b),
-            _ => return Err(PyValueError::new_err("duv_dx/duv_dy: must be C-contiguous")),
-        };
+        let (dx, dy) = derivative_pairs(&duv_dx, &duv_dy)?;
         let lod = match (level, dx, dy) {
             (Some(l), _, _) => Lod::Level(l),
             (None, Some(a), Some(b)) => Lod::Derivatives { duv_dx: a, duv_dy: b },
@@ -346,16 +370,7 @@ impl TextureCore {
         probe_density: f32,
     ) -> PyResult<Bound<'py, PyDict>> {
         use parvo_core::warp::{warp_projective, WarpParams};
-        let sampler = Sampler {
-            filter: filter.parse::<Filter>().map_err(core_err)?,
-            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
-            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
-            border,
-            lod: LodParams::default(),
-            max_aniso,
-            spp,
-            probe_density,
-        };
+        let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams::default(), max_aniso, spp, probe_density)?;
         let p = WarpParams { map, rows, cols, sampler, derivatives, side, cval, ewa_magnify_bilinear };
         let t = &self.inner;
         let st = with_output(py, &out, scale, |o| warp_projective(t, &p, o))?;
@@ -385,24 +400,12 @@ impl TextureCore {
         spp: u32,
         probe_density: f32,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let sampler = Sampler {
-            filter: filter.parse::<Filter>().map_err(core_err)?,
-            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
-            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
-            border,
-            lod: LodParams::default(),
-            max_aniso,
-            spp,
-            probe_density,
-        };
+        let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams::default(), max_aniso, spp, probe_density)?;
         let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
-        let dx = duv_dx.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
-        let dy = duv_dy.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
-        let d = match (dx, dy) {
-            (Ok(Some(a)), Ok(Some(b))) => Some((a, b)),
-            (Ok(None), Ok(None)) => None,
-            (Ok(_), Ok(_)) => return Err(PyValueError::new_err("duv_dx/duv_dy: give both or neither")),
-            _ => return Err(PyValueError::new_err("duv_dx/duv_dy: must be C-contiguous")),
+        let d = match derivative_pairs(&duv_dx, &duv_dy)? {
+            (Some(a), Some(b)) => Some((a, b)),
+            (None, None) => None,
+            _ => return Err(PyValueError::new_err("duv_dx/duv_dy: give both or neither")),
         };
         let t = &self.inner;
         let st = with_output(py, &out, scale, |o| {
