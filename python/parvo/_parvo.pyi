@@ -119,6 +119,19 @@ def plane_scene(
     width: int, height: int
 ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.bool_]]: ...
 def procedural_texture(size: int) -> npt.NDArray[np.uint8]: ...
+def warp_bilinear_u8(
+    image: npt.NDArray[np.uint8],
+    map: list[list[float]],
+    rows: int,
+    cols: int,
+    side: float,
+    wrap_u: str,
+    wrap_v: str,
+    border: Tuple[float, float, float, float],
+    cval: Tuple[float, float, float, float],
+    srgb: bool,
+    out: npt.NDArray[np.uint8],
+) -> Dict[str, float]: ...
 def _bench_native(
     texture: TextureCore,
     uv: npt.NDArray[np.float32],

@@ -807,6 +807,26 @@ def _run_native(src: _Source, rows: int, cols: int, filter: str, border_lin: npt
     return result
 
 
+def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
+                     border_lin: npt.NDArray[np.float64], mlist: List[List[float]], side: float,
+                     out: Optional[AnyArray]) -> Optional[AnyArray]:
+    """The bilinear warp of a uint8 array into uint8 in one native pass that samples the array where
+    it lies (no texture, no copy); None where that does not apply (another filter or dtype, a
+    ready Texture, more than 4 channels, a float ``out``)."""
+    if filter != "bilinear" or src.array is None or src.dtype != np.uint8 or src.channels > 4:
+        return None
+    if out is not None and not (out.dtype == np.uint8 and out.flags.c_contiguous):
+        return None
+    c = src.channels
+    shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, c)
+    result = out if out is not None else np.empty(shape, np.uint8)
+    img = np.ascontiguousarray(src.array).reshape(src.height, src.width, c)
+    lin = _pad4(border_lin)
+    _parvo.warp_bilinear_u8(img, mlist, rows, cols, side, wrap, wrap, lin, lin, src.srgb,
+                            result.reshape(rows * cols, c))
+    return result
+
+
 def _block_view(co: _Coords, cols: int) -> Callable[[int, int], _Coords]:
     """Row blocks of whole-frame coordinates (views, no copies)."""
     def block(r0: int, r1: int) -> _Coords:
@@ -1061,6 +1081,12 @@ def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequen
     from the image centre), get ``cval``; cv2 shows a mirrored copy of the
     plane there.
 
+    A ``"bilinear"`` warp of a uint8 array into uint8 builds no texture: on
+    CPUs with AVX-512 (and VBMI) it samples the array where it lies, with
+    the source points, the filter and the 8-bit encoding in one pass; the
+    result is byte for byte the texture path's (a ``parvo.Texture(img,
+    mipmaps=False)`` passed as ``image`` takes that path).
+
     Examples
     --------
     >>> import numpy as np, parvo
@@ -1164,6 +1190,10 @@ def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, 
     if _HAS_NATIVE and _USE_NATIVE:
         side = _image_side(fwd, src.width, src.height)
         mlist = [[float(x) for x in r] for r in back]
+
+        direct = _direct_bilinear(src, rows, cols, filt, wrap, cv, mlist, side, o)
+        if direct is not None:
+            return direct
 
         def one(core: _parvo.TextureCore, border: Tuple[float, float, float, float], cv4: Tuple[float, float,
                 float, float], ewa_rule: bool, dst: AnyArray, scale: float) -> None:

@@ -548,7 +548,8 @@ def test_mip_levels_only_when_a_footprint_needs_them(monkeypatch, rng):
     monkeypatch.setattr(pw, "_HAS_MIPMAPS_FLAG", True)
     img = rng.integers(0, 256, (16, 16, 3), dtype=np.uint8)
     parvo.warp_affine(img, np.eye(3)[:2], None, filter="trilinear")
-    parvo.warp_perspective(img, HALF, (8, 8), filter="bilinear")
+    parvo.warp_perspective(img, HALF, (8, 8), filter="bilinear")  # uint8: sampled in place, no texture
+    parvo.warp_perspective(img.astype(np.float32), HALF, (8, 8), filter="bilinear")
     parvo.remap(img, *np.meshgrid(np.arange(16.0), np.arange(16.0)), filter=pw.DEFAULT_FILTER)
     parvo.warp_perspective(img, HALF, (8, 8), filter="trilinear")
     parvo.remap(img, *np.meshgrid(np.arange(0, 16.0, 2), np.arange(0, 16.0, 2)), filter=pw.DEFAULT_FILTER)
@@ -731,3 +732,29 @@ def test_native_ewa_identity_is_exact(rng):
                                                   srgb=srgb), img)
     f = rng.random((33, 47)).astype(np.float32)
     np.testing.assert_allclose(parvo.warp_perspective(f, np.eye(3), None, filter="ewa"), f, atol=1e-6)
+
+
+@pytest.mark.parametrize("channels", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("srgb", [None, False])
+def test_uint8_bilinear_in_place_equals_the_texture_path(rng, channels, srgb):
+    # uint8 bilinear warps sample the array where it lies (no texture); a ready
+    # Texture of the same bytes takes the texture path. Both must agree byte for byte,
+    # for every border, a perspective whose horizon crosses the frame, and out=.
+    shape = (29, 41) if channels == 0 else (29, 41, channels)
+    img = rng.integers(0, 256, shape, dtype=np.uint8)
+    # Output -> input; w = 0 near column 37: the right part has no source point.
+    H = np.array([[1.2, 0.3, -5.0], [-0.2, 1.4, -3.0], [-0.011, 0.003, 0.4]])
+    use = (channels in (3, 4)) if srgb is None else False
+    tex = parvo.Texture(img, srgb=use, mipmaps=False)
+    for border in pw.BORDERS:
+        kw = dict(filter="bilinear", border=border, cval=77, inverse_map=True)
+        a = parvo.warp_perspective(img, H, (33, 47), srgb=srgb, **kw)
+        b = parvo.warp_perspective(tex, H, (33, 47), **kw)
+        assert a.dtype == np.uint8 and a.shape == b.shape
+        np.testing.assert_array_equal(a, b, err_msg=border)
+        out = np.full_like(a, 3)
+        assert parvo.warp_perspective(img, H, (33, 47), srgb=srgb, out=out, **kw) is out
+        np.testing.assert_array_equal(out, a)
+        # Beyond the horizon pixels are cval, whatever the border.
+        assert (a[:5, 40:] == 77).all() and not (a[:, :30] == 77).all()
+

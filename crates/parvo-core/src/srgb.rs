@@ -108,13 +108,75 @@ pub fn linear_to_srgb8(l: f32) -> u8 {
     c as u8
 }
 
+/// Tables of the branch-free nearest-code encoder: `code[i]` is the nearest
+/// code at l = i / 4096 (i = 0..=4096; 3 bytes of padding so that SIMD code may
+/// gather a 32-bit word at any index), `mid[c]` the midpoint between codes c
+/// and c + 1 (NaN after the last, so the compare there is never true). Bins are
+/// narrower than any code step in linear light, so the nearest code of l is
+/// `code[bin] + (mid[code[bin]] <= l)`: one lookup and one compare, equal to
+/// [`linear_to_srgb8`] (tested on 2^24 values and every midpoint).
+///
+/// `packed` folds both lookups into one word per bin for SIMD code (one gather
+/// instead of two dependent ones): for bin i >= 1 every l in the bin has the
+/// same exponent (the bin lies inside one binade), so the one midpoint that can
+/// lie inside it compares as its 23-bit mantissa. `packed[i]` = code << 24 |
+/// that mantissa, or 1 << 23 (above every mantissa: never crossed) where the
+/// next midpoint lies beyond the bin. Bin 0 spans many binades; there the code
+/// is `l >= mid[0]` (its only midpoint, checked when the table is built).
+pub(crate) struct Srgb8Encoder {
+    pub(crate) code: [u8; 4100],
+    pub(crate) mid: [f32; 256],
+    pub(crate) packed: [u32; 4097],
+}
+
+pub(crate) fn srgb8_encoder() -> &'static Srgb8Encoder {
+    static T: OnceLock<Srgb8Encoder> = OnceLock::new();
+    T.get_or_init(|| {
+        let mut mid = [f32::NAN; 256];
+        mid[..255].copy_from_slice(srgb8_midpoints());
+        let mut code = [255u8; 4100];
+        code[..4097].copy_from_slice(srgb8_encode_table());
+        let mut packed = [0u32; 4097];
+        for (i, p) in packed.iter_mut().enumerate() {
+            let c = code[i] as usize;
+            let (lo, hi) = (i as f32 / 4096.0, (i + 1) as f32 / 4096.0);
+            // One midpoint per bin at most (bins are narrower than any code step).
+            assert!(c >= 255 || c == 0 || mid[c - 1] <= lo);
+            assert!(c + 1 >= 255 || mid[c + 1] >= hi, "two midpoints in bin {i}");
+            let m = if c < 255 && mid[c] < hi {
+                assert!(i == 0 || mid[c].to_bits() >> 23 == lo.to_bits() >> 23, "bin {i} spans two binades");
+                mid[c].to_bits() & 0x7f_ffff
+            } else {
+                1 << 23
+            };
+            *p = (c as u32) << 24 | m;
+        }
+        assert!(mid[0] < 1.0 / 4096.0 && mid[1] >= 1.0 / 4096.0 && code[0] == 0);
+        Srgb8Encoder { code, mid, packed }
+    })
+}
+
+impl Srgb8Encoder {
+    /// Nearest 8-bit sRGB code of a linear value; NaN and l <= 0 give 0, l >= 1 gives 255.
+    #[inline(always)]
+    #[allow(clippy::manual_clamp)] // clamp keeps NaN; max/min here must drop it
+    pub(crate) fn encode(&self, l: f32) -> u8 {
+        // max/min drop NaN (to 0), so x is in 0..=4096 and the unchecked cast is sound;
+        // NaN then fails the compare, and l >= 1 lands on bin 4096 (code 255, mid NaN).
+        let x = (l * 4096.0).max(0.0).min(4096.0);
+        // SAFETY: x is finite and in 0..=4096 (see above).
+        let c = self.code[unsafe { x.to_int_unchecked::<u32>() } as usize];
+        c + (self.mid[c as usize] <= l) as u8
+    }
+}
+
 /// Linear value -> nearest 16-bit sRGB code.
 pub fn linear_to_srgb16(l: f32) -> u16 {
     (linear_to_srgb(l) as f64 * 65535.0 + 0.5).clamp(0.0, 65535.0) as u16
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -140,6 +202,33 @@ mod tests {
         assert_eq!(linear_to_srgb8(f32::NAN), 0);
         assert_eq!(linear_to_srgb8(-1.0), 0);
         assert_eq!(linear_to_srgb8(7.0), 255);
+    }
+
+    /// Values the nearest-code encoders are checked on: 2^24 evenly spaced
+    /// in [0, 1), every decoded code and every midpoint with their neighbouring
+    /// floats, and the out-of-range and non-finite cases.
+    pub(crate) fn encoder_probe_values() -> Vec<f32> {
+        let mut v: Vec<f32> = (0..1u32 << 24).map(|k| k as f32 / (1u32 << 24) as f32).collect();
+        for &x in srgb8_table().iter().chain(srgb8_midpoints().iter()) {
+            v.extend([x, f32::from_bits(x.to_bits().saturating_sub(1)), f32::from_bits(x.to_bits() + 1)]);
+        }
+        let odd = [f32::NAN, -f32::NAN, -0.0, -1e-30, -0.5, -1.0, f32::NEG_INFINITY, f32::INFINITY, 1.0, 1.0000001];
+        v.extend(odd);
+        v.extend([1.5, 7.0, 4096.0, 1e30, f32::MAX, f32::MIN_POSITIVE, 1e-40, 0.99999994, 0.9999]);
+        v
+    }
+
+    #[test]
+    fn table_encoder_equals_reference() {
+        let e = srgb8_encoder();
+        for l in encoder_probe_values() {
+            assert_eq!(e.encode(l), linear_to_srgb8(l), "{l:e} ({:#x})", l.to_bits());
+        }
+        // The reference itself on the edge cases, independently of the tables.
+        assert_eq!(linear_to_srgb8(f32::NAN), 0);
+        assert_eq!(linear_to_srgb8(-0.5), 0);
+        assert_eq!(linear_to_srgb8(1.5), 255);
+        assert_eq!(linear_to_srgb8(f32::INFINITY), 255);
     }
 
     #[test]

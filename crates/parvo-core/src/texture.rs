@@ -108,7 +108,7 @@ pub fn level_sizes(width: u32, height: u32) -> Vec<(u32, u32)> {
     v
 }
 
-fn check_shape(width: u32, height: u32, channels: u32, len: usize, limits: &Limits) -> Result<()> {
+pub(crate) fn check_shape(width: u32, height: u32, channels: u32, len: usize, limits: &Limits) -> Result<()> {
     if width == 0 || height == 0 {
         return Err(Error::arg("array", format!("image has a zero size ({width}x{height}); need at least 1x1")));
     }
@@ -143,7 +143,7 @@ impl Texture {
             }
         }
         let src = IntSource { d: data, c: channels as usize, decode: |x: u8, ch: usize| luts[ch][x as usize] };
-        Self::build(width, height, channels, SampleType::U8, Level0::U8(data), &src, opts)
+        Self::build(width, height, channels, SampleType::U8, Level0::U8(data, luts), &src, opts)
     }
 
     /// From 16-bit values (0..65535 maps to 0..1).
@@ -198,6 +198,13 @@ impl Texture {
             offset += w as usize * h as usize;
         }
         let total = offset * stored as usize;
+        // The SIMD pass of 8-bit RGB(A) writes level 0 itself, row block by row
+        // block just before it reads them (one trip through memory, not two).
+        let fused_exact = opts.pyramid_filter == PyramidFilter::Box && sizes.len() > 2 && {
+            let ((w0, h0), (w1, h1), (w2, h2)) = (sizes[0], sizes[1], sizes[2]);
+            w0 == 2 * w1 && h0 == 2 * h1 && w1 == 2 * w2 && h1 == 2 * h2
+        };
+        let simd_fused = matches!(level0, Level0::U8(..)) && fused_exact && crate::simd::pyramid::fused_available(channels);
         let mut tex = Texture {
             width,
             height,
@@ -209,9 +216,21 @@ impl Texture {
             // Level 0 is copied in first and only the rest zero-filled: no pass over
             // the largest level is wasted on zeroing it.
             texels: match level0 {
-                Level0::U8(r) => Texels::U8(level0_storage(r, channels as usize, stored as usize, 255, total)),
-                Level0::U16(r) => Texels::U16(level0_storage(r, channels as usize, stored as usize, 65535, total)),
-                Level0::Linear(r) => Texels::F32(level0_storage(r, channels as usize, stored as usize, 1.0, total)),
+                // Level 0 is written by the fused SIMD pass below.
+                Level0::U8(_, _) if simd_fused => Texels::U8(level0_storage::<u8>(&[], 1, 1, total, |_, _| {})),
+                Level0::U8(r, _) => Texels::U8(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
+                    if (channels, stored) == (3, 4) {
+                        crate::simd::pyramid::pad_rgb8(d, s)
+                    } else {
+                        pad_copy(d, s, channels as usize, stored as usize, 255)
+                    }
+                })),
+                Level0::U16(r) => Texels::U16(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
+                    pad_copy(d, s, channels as usize, stored as usize, 65535)
+                })),
+                Level0::Linear(r) => Texels::F32(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
+                    pad_copy(d, s, channels as usize, stored as usize, 1.0)
+                })),
             },
             sat: std::sync::OnceLock::new(),
         };
@@ -221,22 +240,37 @@ impl Texture {
         // rounding does not accumulate down the pyramid.
         let mut cur: Vec<f32> = Vec::new();
         let mut first = 1;
-        if let (Texels::U8(d), true) = (&mut tex.texels, opts.pyramid_filter == PyramidFilter::Box && sizes.len() > 2) {
-            let ((w0, h0), (w1, h1), (w2, h2)) = (sizes[0], sizes[1], sizes[2]);
-            if w0 == 2 * w1 && h0 == 2 * h1 && w1 == 2 * w2 && h1 == 2 * h2 {
-                let l1 = tex.levels[1];
-                let n1 = (w1 * h1) as usize * stored as usize;
-                let dst = &mut d[l1.offset * stored as usize..][..n1];
-                let enc = Enc8 { srgb: opts.srgb, colour: colour_channels(channels) as usize };
-                cur = match channels {
-                    1 => fused_box_1_2::<S, 1, 1>(src0, w0 as usize, w1 as usize, w2 as usize, dst, &enc),
-                    2 => fused_box_1_2::<S, 2, 2>(src0, w0 as usize, w1 as usize, w2 as usize, dst, &enc),
-                    3 => fused_box_1_2::<S, 3, 4>(src0, w0 as usize, w1 as usize, w2 as usize, dst, &enc),
-                    _ => fused_box_1_2::<S, 4, 4>(src0, w0 as usize, w1 as usize, w2 as usize, dst, &enc),
-                };
-                tex.store_level(2, &cur);
-                first = 3;
-            }
+        if let (Texels::U8(d), Level0::U8(data, luts), true) = (&mut tex.texels, &level0, fused_exact) {
+            let ((w0, _), (w1, h1), (w2, _)) = (sizes[0], sizes[1], sizes[2]);
+            let l1 = tex.levels[1];
+            let n1 = (w1 * h1) as usize * stored as usize;
+            let (l0, rest) = d.split_at_mut(l1.offset * stored as usize);
+            let dst = &mut rest[..n1];
+            let colour = colour_channels(channels) as usize;
+            let enc = Enc8 { srgb: opts.srgb, colour };
+            // RGB(A) words: the SIMD kernels (they also write level 0).
+            let codec = crate::simd::pyramid::Codec {
+                dec: *luts,
+                srgb_enc: std::array::from_fn(|ch| opts.srgb && ch < colour),
+                enc: srgb::srgb8_encoder(),
+            };
+            let (w0, w1, w2) = (w0 as usize, w1 as usize, w2 as usize);
+            let simd = if simd_fused {
+                let l2 = crate::simd::pyramid::fused_box_1_2_rgba8(channels, data, l0, w0, w1, w2, dst, &codec);
+                assert!(l2.is_some(), "SIMD pyramid kernel reported available but did not run");
+                l2
+            } else {
+                None
+            };
+            cur = match (simd, channels) {
+                (Some(l2), _) => l2,
+                (None, 1) => fused_box_1_2::<S, 1, 1>(src0, w0, w1, w2, dst, &enc),
+                (None, 2) => fused_box_1_2::<S, 2, 2>(src0, w0, w1, w2, dst, &enc),
+                (None, 3) => fused_box_1_2::<S, 3, 4>(src0, w0, w1, w2, dst, &enc),
+                (None, _) => fused_box_1_2::<S, 4, 4>(src0, w0, w1, w2, dst, &enc),
+            };
+            tex.store_level(2, &cur);
+            first = 3;
         }
         for k in first..tex.levels.len() {
             let (pw, ph) = sizes[k - 1];
@@ -263,6 +297,10 @@ impl Texture {
         match &mut self.texels {
             Texels::U8(d) => {
                 let d = &mut d[range];
+                let srgb_enc = std::array::from_fn(|ch| srgb && ch < colour);
+                if sc == 4 && crate::simd::pyramid::encode_rgba8(d, lin, c, srgb_enc) {
+                    return;
+                }
                 match c {
                     1 => encode_level::<u8, 1, 1>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
                     2 => encode_level::<u8, 2, 2>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
@@ -368,7 +406,7 @@ impl Texture {
     }
 }
 
-fn unorm8(x: f32) -> u8 {
+pub(crate) fn unorm8(x: f32) -> u8 {
     (x * 255.0 + 0.5).clamp(0.0, 255.0) as u8
 }
 
@@ -465,7 +503,8 @@ fn fused_box_1_2<S: mip::LinearSource, const C: usize, const SC: usize>(
 
 /// Level 0 as the caller gave it.
 enum Level0<'a> {
-    U8(&'a [u8]),
+    /// With the decode table of each channel.
+    U8(&'a [u8], [&'static [f32; 256]; 4]),
     U16(&'a [u16]),
     Linear(&'a [f32]),
 }
@@ -496,16 +535,53 @@ pub(crate) fn linear8_lut() -> &'static [f32; 256] {
     })
 }
 
-/// Storage for the whole pyramid with level 0 copied (padded) from the caller's data.
-fn level0_storage<T: Copy + Default + Send + Sync>(src: &[T], c: usize, sc: usize, one: T, total: usize) -> Vec<T> {
+/// Storage for the whole pyramid with level 0 copied (padded) from the caller's
+/// data by `copy`, block by block in parallel; an empty `src` leaves level 0
+/// (still zero) to the caller.
+fn level0_storage<T: Copy + Default + Send + Sync>(
+    src: &[T],
+    c: usize,
+    sc: usize,
+    total: usize,
+    copy: impl Fn(&mut [T], &[T]) + Sync,
+) -> Vec<T> {
     // `vec![0; n]` is one calloc: the OS hands out zero pages lazily, so the
     // levels above 0 cost nothing until written and level 0 is written once,
     // in parallel blocks (a per-texel `extend` ran at ~5 ns/texel on RGB).
     let mut v = vec![T::default(); total];
+    advise_huge_pages(&mut v);
     const BLOCK: usize = 1 << 15; // texels per task
     let n0 = src.len() / c * sc;
-    v[..n0].par_chunks_mut(BLOCK * sc).zip(src.par_chunks(BLOCK * c)).for_each(|(d, s)| pad_copy(d, s, c, sc, one));
+    v[..n0].par_chunks_mut(BLOCK * sc).zip(src.par_chunks(BLOCK * c)).for_each(|(d, s)| copy(d, s));
     v
+}
+
+/// Ask for transparent huge pages on the 2 MiB-aligned interior of a large,
+/// not yet touched allocation. A 48 MB pyramid is mmap'ed fresh on every
+/// build (above glibc's mmap threshold), and 4 KiB pages cost ~12k page faults
+/// per build; with THP in `madvise` mode (a common default) 2 MiB pages cut
+/// that to ~25. Advice only: errors are ignored, other systems do nothing.
+pub(crate) fn advise_huge_pages<T>(v: &mut [T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = std::mem::size_of_val(v);
+        if bytes < 2 * HUGE {
+            return;
+        }
+        let start = v.as_mut_ptr() as usize;
+        let lo = start.next_multiple_of(HUGE);
+        let hi = (start + bytes) / HUGE * HUGE;
+        if hi > lo {
+            // SAFETY: [lo, hi) lies inside `v`'s allocation; MADV_HUGEPAGE changes
+            // only how the kernel backs the pages, never their contents.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
 }
 
 fn pad_copy<T: Copy>(dst: &mut [T], src: &[T], c: usize, sc: usize, one: T) {
@@ -558,6 +634,152 @@ mod tests {
         let level0 = (w * h * 4) as f64;
         assert!(t.storage_bytes() as f64 <= level0 * 4.0 / 3.0 + 16.0, "{}", t.storage_bytes());
         assert!(matches!(t.texels(), Texels::U8(_)));
+    }
+
+    fn noise(n: usize, seed: u32) -> Vec<u8> {
+        let mut x = seed | 1;
+        (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                (x >> 24) as u8
+            })
+            .collect()
+    }
+
+    /// Builds with the SIMD pyramid kernels capped (0 best, 1 scalar, 2 AVX2 at
+    /// most) on this thread, and the kernel the fused pass ran.
+    fn build_capped(
+        d: &[u8],
+        w: u32,
+        h: u32,
+        c: u32,
+        o: TextureOptions,
+        cap: u8,
+    ) -> (Texture, Option<crate::simd::pyramid::Kernel>) {
+        use crate::simd::pyramid::{CAP, LAST};
+        LAST.with(|l| l.set(None));
+        CAP.with(|k| k.set(cap));
+        let t = Texture::from_u8(d, w, h, c, o).unwrap();
+        CAP.with(|k| k.set(0));
+        (t, LAST.with(|l| l.get()))
+    }
+
+    /// The SIMD fused level-1/2 pass stores the same bytes as the scalar one on
+    /// every level, for sizes with and without the fused path, with and without
+    /// a scalar tail after the vector steps (w1 = 48, 100, 34, 2).
+    #[test]
+    fn simd_pyramid_equals_scalar_byte_for_byte() {
+        let sizes = [(64u32, 64u32), (37, 23), (130, 66), (258, 514), (96, 64), (200, 40), (136, 12), (4, 4), (128, 8)];
+        for (si, &(w, h)) in sizes.iter().enumerate() {
+            for c in 1..=4u32 {
+                let d = noise((w * h * c) as usize, 77 + si as u32 * 5 + c);
+                for srgb in [true, false] {
+                    let o = TextureOptions { srgb, ..Default::default() };
+                    let (want, k) = build_capped(&d, w, h, c, o, 1);
+                    assert_eq!(k, None);
+                    let Texels::U8(want) = want.texels() else { panic!() };
+                    for cap in [0u8, 2] {
+                        let (got, _) = build_capped(&d, w, h, c, o, cap);
+                        let Texels::U8(got) = got.texels() else { panic!() };
+                        if let Some(i) = want.iter().zip(got.iter()).position(|(a, b)| a != b) {
+                            panic!("{w}x{h}x{c} srgb={srgb} cap={cap}: byte {i}: {} vs {}", got[i], want[i]);
+                        }
+                        assert_eq!(want.len(), got.len());
+                    }
+                }
+            }
+        }
+    }
+
+    /// The level-2 floats themselves (not only their 8-bit codes) are the same
+    /// bits from the scalar pass and each SIMD kernel.
+    #[test]
+    fn simd_level2_floats_equal_scalar_bits() {
+        use crate::simd::pyramid::{fused_box_1_2_rgba8, Codec, CAP};
+        let (w0, h0) = (200usize, 16usize);
+        for c in [3u32, 4] {
+            for srgb in [true, false] {
+                let d = noise(w0 * h0 * c as usize, 9 + c);
+                let colour = colour_channels(c) as usize;
+                let mut luts = [linear8_lut(); 4];
+                if srgb {
+                    for l in luts.iter_mut().take(colour) {
+                        *l = srgb::srgb8_table();
+                    }
+                }
+                let src = IntSource { d: &d[..], c: c as usize, decode: |x: u8, ch: usize| luts[ch][x as usize] };
+                let mut l0_ref = vec![0u8; w0 * h0 * 4];
+                pad_copy(&mut l0_ref, &d, c as usize, 4, 255);
+                let (w1, w2) = (w0 / 2, w0 / 4);
+                let mut l1_ref = vec![0u8; w1 * h0 / 2 * 4];
+                let enc = Enc8 { srgb, colour };
+                let l2_ref = if c == 3 {
+                    fused_box_1_2::<_, 3, 4>(&src, w0, w1, w2, &mut l1_ref, &enc)
+                } else {
+                    fused_box_1_2::<_, 4, 4>(&src, w0, w1, w2, &mut l1_ref, &enc)
+                };
+                let codec = Codec { dec: luts, srgb_enc: std::array::from_fn(|ch| srgb && ch < colour), enc: srgb::srgb8_encoder() };
+                for cap in [0u8, 2] {
+                    CAP.with(|k| k.set(cap));
+                    let mut l0 = vec![0u8; l0_ref.len()];
+                    let mut l1 = vec![0u8; l1_ref.len()];
+                    let l2 = fused_box_1_2_rgba8(c, &d, &mut l0, w0, w1, w2, &mut l1, &codec);
+                    CAP.with(|k| k.set(0));
+                    let Some(l2) = l2 else { return };
+                    assert_eq!(l0, l0_ref, "c={c} srgb={srgb} cap={cap}");
+                    assert_eq!(l1, l1_ref, "c={c} srgb={srgb} cap={cap}");
+                    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&l2), bits(&l2_ref), "c={c} srgb={srgb} cap={cap}");
+                }
+            }
+        }
+    }
+
+    /// The SIMD kernels really run where the CPU has them (the equality tests
+    /// above would pass vacuously otherwise).
+    #[test]
+    fn simd_pyramid_kernel_runs_where_available() {
+        use crate::simd::pyramid::Kernel;
+        let d = noise(64 * 64 * 4, 3);
+        for c in [3u32, 4] {
+            let d = &d[..64 * 64 * c as usize];
+            let o = TextureOptions { srgb: true, ..Default::default() };
+            let (_, k) = build_capped(d, 64, 64, c, o, 0);
+            let (_, k2) = build_capped(d, 64, 64, c, o, 2);
+            let (_, k1) = build_capped(d, 64, 64, c, o, 1);
+            assert_eq!(k1, None);
+            #[cfg(target_arch = "x86_64")]
+            {
+                if is_x86_feature_detected!("avx512f") {
+                    assert_eq!((k, k2), (Some(Kernel::Avx512), Some(Kernel::Avx2)));
+                } else if is_x86_feature_detected!("avx2") {
+                    assert_eq!((k, k2), (Some(Kernel::Avx2), Some(Kernel::Avx2)));
+                } else {
+                    assert_eq!((k, k2), (None, None));
+                }
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            assert_eq!((k, k2), (None, None));
+            // 1- and 2-channel textures keep the scalar pass.
+            let (_, k) = build_capped(&d[..64 * 64], 64, 64, 1, o, 0);
+            assert_eq!(k, None);
+            let _ = Kernel::Avx2;
+        }
+    }
+
+    /// RGB to RGBA padding (SIMD where available) against the obvious loop, on
+    /// lengths around the 8-texel steps and the 32-byte load limit.
+    #[test]
+    fn pad_rgb8_equals_scalar() {
+        for n in [0usize, 1, 7, 8, 9, 10, 11, 12, 13, 16, 17, 31, 32, 33, 100, 1000, 4099] {
+            let s = noise(3 * n, n as u32 + 1);
+            let mut got = vec![0u8; 4 * n];
+            crate::simd::pyramid::pad_rgb8(&mut got, &s);
+            let want: Vec<u8> = s.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+            assert_eq!(got, want, "n={n}");
+        }
     }
 
     #[test]

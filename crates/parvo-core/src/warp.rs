@@ -112,36 +112,56 @@ impl NormMap {
 impl NormMap {
     /// Pixels (col0 .. col0 + uv.len(), row): uv, and the derivatives when `dx`/`dy`
     /// are not empty; pixels without a source point get NaN uv and zero derivatives.
-    /// Returns how many those are. Same arithmetic as [`NormMap::at`], written as
-    /// straight-line loops over slices that the compiler vectorises.
+    /// Returns how many those are. Same arithmetic as [`NormMap::at`] (no fused
+    /// multiply-add, so both give the same bits); whole steps of 8 pixels by the
+    /// AVX-512 instance where the CPU has one.
     fn row(&self, row: f64, col0: usize, uv: &mut [[f32; 2]], dx: &mut [[f32; 2]], dy: &mut [[f32; 2]]) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::warp512::supported() {
+            // SAFETY: the CPU has the features `supported` checks.
+            let (bad, done) = unsafe { crate::simd::warp512::row_coords(&self.n, self.side, row, col0, uv, dx, dy) };
+            let (dx, dy) = if dx.is_empty() { (dx, dy) } else { (&mut dx[done..], &mut dy[done..]) };
+            return bad + self.row_impl(row, col0 + done, &mut uv[done..], dx, dy);
+        }
+        self.row_impl(row, col0, uv, dx, dy)
+    }
+
+    #[inline(always)]
+    fn row_impl(&self, row: f64, col0: usize, uv: &mut [[f32; 2]], dx: &mut [[f32; 2]], dy: &mut [[f32; 2]]) -> usize {
         let n = &self.n;
         let (a, b, c) = (n[2][1] * row + n[2][2], n[0][1] * row + n[0][2], n[1][1] * row + n[1][2]);
-        let derivs = !dx.is_empty();
+        let side = self.side;
         let mut bad = 0usize;
-        for (k, e) in uv.iter_mut().enumerate() {
+        if dx.is_empty() {
+            for (k, e) in uv.iter_mut().enumerate() {
+                let col = (col0 + k) as f64;
+                let w = n[2][0] * col + a;
+                let iw = 1.0 / w;
+                let q = [((n[0][0] * col + b) * iw) as f32, ((n[1][0] * col + c) * iw) as f32];
+                let ok = w * side > 0.0 && (q[0] + q[1]).abs() < f32::INFINITY;
+                *e = if ok { q } else { [f32::NAN; 2] };
+                bad += !ok as usize;
+            }
+            return bad;
+        }
+        let m = uv.len();
+        let (dx, dy) = (&mut dx[..m], &mut dy[..m]);
+        for k in 0..m {
             let col = (col0 + k) as f64;
             let w = n[2][0] * col + a;
             let iw = 1.0 / w;
             let u = (n[0][0] * col + b) * iw;
             let v = (n[1][0] * col + c) * iw;
             let q = [u as f32, v as f32];
-            let ok = w * self.side > 0.0 && (q[0] + q[1]).is_finite();
-            *e = if ok { q } else { [f32::NAN; 2] };
-            bad += !ok as usize;
-            if derivs {
-                let ddx = [((n[0][0] - u * n[2][0]) * iw) as f32, ((n[1][0] - v * n[2][0]) * iw) as f32];
-                let ddy = [((n[0][1] - u * n[2][1]) * iw) as f32, ((n[1][1] - v * n[2][1]) * iw) as f32];
-                let fin = (ddx[0] + ddx[1] + ddy[0] + ddy[1]).is_finite();
-                // A non-finite Jacobian at a finite point: treat the pixel as having no source.
-                if ok && !fin {
-                    *e = [f32::NAN; 2];
-                    bad += 1;
-                }
-                let keep = ok && fin;
-                dx[k] = if keep { ddx } else { [0.0; 2] };
-                dy[k] = if keep { ddy } else { [0.0; 2] };
-            }
+            let ddx = [((n[0][0] - u * n[2][0]) * iw) as f32, ((n[1][0] - v * n[2][0]) * iw) as f32];
+            let ddy = [((n[0][1] - u * n[2][1]) * iw) as f32, ((n[1][1] - v * n[2][1]) * iw) as f32];
+            // A non-finite Jacobian at a finite point: the pixel has no source either.
+            let fin = (q[0] + q[1] + ddx[0] + ddx[1] + ddy[0] + ddy[1]).abs() < f32::INFINITY;
+            let keep = w * side > 0.0 && fin;
+            uv[k] = if keep { q } else { [f32::NAN; 2] };
+            dx[k] = if keep { ddx } else { [0.0; 2] };
+            dy[k] = if keep { ddy } else { [0.0; 2] };
+            bad += !keep as usize;
         }
         bad
     }
@@ -168,6 +188,10 @@ pub fn map_jacobian(m: &[[f64; 3]; 3], col: f64, row: f64) -> Option<[[f64; 2]; 
 }
 
 fn check(tex: &Texture, p: &WarpParams, out_len: usize) -> Result<()> {
+    check_params(p, tex.channels(), out_len)
+}
+
+fn check_params(p: &WarpParams, channels: u32, out_len: usize) -> Result<()> {
     p.sampler.validate()?;
     if p.map.iter().flatten().any(|x| !x.is_finite()) {
         return Err(Error::arg("H", "has non-finite entries"));
@@ -185,11 +209,11 @@ fn check(tex: &Texture, p: &WarpParams, out_len: usize) -> Result<()> {
     if p.cval.iter().any(|x| !x.is_finite()) {
         return Err(Error::arg("cval", "must be finite"));
     }
-    let need = px as usize * tex.channels() as usize;
+    let need = px as usize * channels as usize;
     if out_len != need {
         return Err(Error::arg(
             "out",
-            format!("has {out_len} values, need {need} ({} x {} x {})", p.rows, p.cols, tex.channels()),
+            format!("has {out_len} values, need {need} ({} x {} x {channels})", p.rows, p.cols),
         ));
     }
     Ok(())
@@ -264,44 +288,27 @@ fn encode_f32(o: &mut [f32], c: usize, colour: usize, scale: f32) {
     }
 }
 
-/// Tables of the nearest-code sRGB encoder: for bin i = floor(l * 4096) the code
-/// nearest to its lower end, and the midpoints between consecutive decoded codes
-/// (NaN after the last). Bins are narrower than any code step in linear light,
-/// so the nearest code of l is bin code + (l >= next midpoint): one lookup and one
-/// compare, no branch; equal to [`srgb::linear_to_srgb8`] (tested).
-struct Srgb8Enc {
-    code: [u8; 4097],
-    mid: [f32; 256],
-}
-
-fn srgb8_enc() -> &'static Srgb8Enc {
-    static T: std::sync::OnceLock<Srgb8Enc> = std::sync::OnceLock::new();
-    T.get_or_init(|| {
-        let dec = srgb::srgb8_table();
-        // NaN after the last code: the compare is never true there.
-        let mut mid = [f32::NAN; 256];
-        for i in 0..255 {
-            mid[i] = ((dec[i] as f64 + dec[i + 1] as f64) * 0.5) as f32;
-        }
-        let mut code = [0u8; 4097];
-        for (i, e) in code.iter_mut().enumerate() {
-            *e = srgb::linear_to_srgb8(i as f32 / 4096.0);
-        }
-        Srgb8Enc { code, mid }
-    })
-}
-
-#[inline(always)]
-fn srgb8_fast(t: &Srgb8Enc, l: f32) -> u8 {
-    // NaN and negatives -> bin 0 (code 0, and NaN fails the compare); >= 1 -> the last bin.
-    // (max/min drop NaN, so the value is in 0..=4096 and the unchecked cast is sound.)
-    let x = (l * 4096.0).max(0.0).min(4096.0);
-    let c = t.code[unsafe { x.to_int_unchecked::<u32>() } as usize];
-    c + (t.mid[c as usize] <= l) as u8
-}
-
 fn encode_u8(o: &mut [u8], lin: &[f32], c: usize, colour: usize) {
-    let t = srgb8_enc();
+    let t = srgb::srgb8_encoder();
+    #[cfg(target_arch = "x86_64")]
+    if colour > 0 && crate::simd::warp512::encode_supported() {
+        // Alpha is the last of 2 or 4 channels: which of 16 consecutive values are alpha.
+        let alpha = match c {
+            2 => 0xaaaa,
+            4 => 0x8888,
+            _ => 0,
+        };
+        // Whole pixels and whole vectors: 48 values for RGB, 16 otherwise.
+        let step = if c == 3 { 48 } else { 16 };
+        let done = lin.len() / step * step;
+        // SAFETY: the CPU has the features `encode_supported` checks.
+        unsafe { crate::simd::warp512::encode_u8(&mut o[..done], &lin[..done], alpha, t) };
+        return encode_u8_scalar(&mut o[done..], &lin[done..], c, colour, t);
+    }
+    encode_u8_scalar(o, lin, c, colour, t)
+}
+
+fn encode_u8_scalar(o: &mut [u8], lin: &[f32], c: usize, colour: usize, t: &srgb::Srgb8Encoder) {
     match (c, colour) {
         (_, 0) => {
             for (d, l) in o.iter_mut().zip(lin) {
@@ -316,10 +323,10 @@ fn encode_u8(o: &mut [u8], lin: &[f32], c: usize, colour: usize) {
 }
 
 #[inline(always)]
-fn encode_u8_n<const C: usize, const K: usize>(o: &mut [u8], lin: &[f32], t: &Srgb8Enc) {
+fn encode_u8_n<const C: usize, const K: usize>(o: &mut [u8], lin: &[f32], t: &srgb::Srgb8Encoder) {
     for (d, l) in o.chunks_exact_mut(C).zip(lin.chunks_exact(C)) {
         for ch in 0..C {
-            d[ch] = if ch < K { srgb8_fast(t, l[ch]) } else { unorm8(l[ch]) };
+            d[ch] = if ch < K { t.encode(l[ch]) } else { unorm8(l[ch]) };
         }
     }
 }
@@ -429,6 +436,58 @@ pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Re
         let d = p.derivatives.then_some((&dx[..], &dy[..]));
         sample_block(tex, &f, uv, d, bad, aux, lin)
     })
+}
+
+/// A bilinear projective warp of an 8-bit image (`width` x `height` x
+/// `channels`, row-major, row 0 on top) into 8-bit `out`: what
+/// [`warp_projective`] gives for a level-0-only texture of the image
+/// (`p.sampler.filter` must be `Bilinear`; its wraps and border apply), but on
+/// CPUs with AVX-512 (and VBMI) it samples 3- and 4-channel images where they
+/// lie, with coordinates, filtering and encoding in one pass: no texture is
+/// built. Elsewhere it builds that texture and calls [`warp_projective`].
+pub fn warp_bilinear_u8(
+    data: &[u8],
+    width: u32,
+    height: u32,
+    channels: u32,
+    srgb: bool,
+    p: &WarpParams,
+    out: &mut [u8],
+) -> Result<Stats> {
+    if p.sampler.filter != Filter::Bilinear {
+        return Err(Error::arg("filter", format!("{} given; this warp is bilinear only", p.sampler.filter)));
+    }
+    let opts = crate::TextureOptions { srgb, mipmaps: false, ..Default::default() };
+    #[cfg(target_arch = "x86_64")]
+    if (channels == 3 || channels == 4) && crate::simd::direct_supported() {
+        crate::texture::check_shape(width, height, channels, data.len(), &opts.limits)?;
+        check_params(p, channels, out.len())?;
+        p.sampler.validate()?;
+        let nm = NormMap::new(&p.map, width, height, p.side);
+        let d = crate::simd::Direct {
+            data,
+            width,
+            height,
+            channels: channels as usize,
+            srgb,
+            wrap_u: p.sampler.wrap_u,
+            wrap_v: p.sampler.wrap_v,
+            border: p.sampler.border,
+            cval: p.cval,
+        };
+        let c = channels as usize;
+        let cols = p.cols as usize;
+        let fin: u64 = out
+            .par_chunks_mut(CHUNK * c)
+            .enumerate()
+            // SAFETY: `direct_supported` checked the CPU; `check_shape` the buffer's length.
+            .map(|(ci, o)| unsafe { crate::simd::warp_bilinear_direct(&d, &nm.n, nm.side, cols, ci * CHUNK, o) })
+            .sum();
+        let samples = p.rows as u64 * p.cols as u64;
+        return Ok(Stats { samples, texel_reads: 4 * fin, lerps: 3 * fin, weights: 0, probes: fin });
+    }
+    let tex = Texture::from_u8(data, width, height, channels, opts)?;
+    warp_projective(&tex, p, WarpOutput::U8(out))
 }
 
 /// Sample given coordinates (a remap's) and encode the result into `out` in
@@ -572,6 +631,45 @@ mod tests {
         }
     }
 
+    /// The row loop (AVX-512 where the CPU has it, scalar tail) against `at` per
+    /// pixel, bit for bit, on a map whose horizon crosses the row.
+    #[test]
+    fn row_equals_the_per_pixel_map_bit_for_bit() {
+        // w = 0 at col = 40.5 on row 3: pixels on both sides, side +1 keeps the right.
+        let m = [[1.3, 0.2, 4.0], [-0.1, 0.9, 2.0], [0.02, 0.001, -0.813]];
+        let nm = NormMap::new(&m, 97, 61, 1.0);
+        #[cfg(target_arch = "x86_64")]
+        eprintln!("avx512 row: {}", crate::simd::warp512::supported());
+        for &(col0, len) in &[(0usize, 103usize), (5, 7), (33, 17), (0, 8)] {
+            for derivs in [true, false] {
+                let mut uv = vec![[0.0f32; 2]; len];
+                let (mut dx, mut dy) = (vec![[9.0f32; 2]; len], vec![[9.0f32; 2]; len]);
+                let nd = if derivs { len } else { 0 };
+                let bad = nm.row(3.0, col0, &mut uv, &mut dx[..nd], &mut dy[..nd]);
+                let mut want_bad = 0;
+                for k in 0..len {
+                    match nm.at((col0 + k) as f64, 3.0) {
+                        Some((q, a, b)) => {
+                            assert_eq!(uv[k].map(f32::to_bits), q.map(f32::to_bits), "col {}", col0 + k);
+                            if derivs {
+                                assert_eq!((dx[k], dy[k]), (a, b), "col {}", col0 + k);
+                            }
+                        }
+                        None => {
+                            want_bad += 1;
+                            assert!(uv[k][0].is_nan() && uv[k][1].is_nan(), "col {}", col0 + k);
+                            if derivs {
+                                assert_eq!((dx[k], dy[k]), ([0.0; 2], [0.0; 2]));
+                            }
+                        }
+                    }
+                }
+                assert!(want_bad > 0 || col0 > 40, "the case should cross the horizon");
+                assert_eq!(bad, want_bad);
+            }
+        }
+    }
+
     #[test]
     fn identity_map_gives_texel_centres() {
         let (w, h) = (7u32, 5u32);
@@ -667,6 +765,65 @@ mod tests {
         }
     }
 
+    /// The in-place bilinear warp against the texture path (a level-0 texture of
+    /// the same bytes, `warp_projective`) byte for byte: every wrap, 1 to 4
+    /// channels, sRGB and linear, a map whose horizon crosses the frame, maps that
+    /// read the last texel of the image, and a frame whose rows end mid-vector.
+    #[test]
+    fn in_place_bilinear_equals_the_texture_path() {
+        #[cfg(target_arch = "x86_64")]
+        eprintln!("direct kernel: {}", crate::simd::direct_supported());
+        let (w, h) = (37u32, 23u32);
+        let maps = [
+            // A perspective whose horizon crosses the frame (w = 0 near col 41).
+            [[0.9, 0.25, -3.0], [-0.2, 1.1, -2.0], [0.012, 0.002, -0.5]],
+            // Identity: the last output pixel reads exactly the last texel.
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            // A magnifying shift that reads around the bottom-right corner.
+            [[0.31, 0.0, 30.2], [0.0, 0.27, 19.6], [0.0, 0.0, 1.0]],
+            // Far outside on every side (wraps do the work).
+            [[2.7, 0.4, -40.0], [-0.3, 2.2, -30.0], [0.0, 0.0, 1.0]],
+        ];
+        let wraps =
+            [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge, Wrap::ClampToBorder, Wrap::MirrorClampToEdge];
+        for c in 1..=4u32 {
+            let data = noise((w * h * c) as usize, 11 + c);
+            for srgb in [true, false] {
+                let opts = TextureOptions { srgb, mipmaps: false, ..Default::default() };
+                let tex = Texture::from_u8(&data, w, h, c, opts).unwrap();
+                for (mi, m) in maps.iter().enumerate() {
+                    for &wrap in &wraps {
+                        let (rows, cols) = if mi == 1 { (h, w) } else { (29, 45) };
+                        let mut p = params(Filter::Bilinear, rows, cols, *m);
+                        p.side = if mi == 0 { -1.0 } else { 1.0 };
+                        p.sampler = Sampler::new(Filter::Bilinear, wrap);
+                        p.sampler.border = [0.2, 0.9, 0.4, 0.6];
+                        p.cval = [0.7, 0.1, 0.3, 0.5];
+                        let n = (rows * cols * c) as usize;
+                        let (mut a, mut b) = (vec![1u8; n], vec![2u8; n]);
+                        let sa = warp_bilinear_u8(&data, w, h, c, srgb, &p, &mut a).unwrap();
+                        let sb = warp_projective(&tex, &p, WarpOutput::U8(&mut b)).unwrap();
+                        assert_eq!(a, b, "{c} channels, srgb {srgb}, map {mi}, {wrap:?}");
+                        assert_eq!(sa, sb);
+                        if mi == 1 {
+                            assert_eq!(a, data, "identity");
+                        }
+                    }
+                }
+            }
+        }
+        // Bad input is an error, not a crash.
+        let data = noise(16 * 16 * 3, 1);
+        let mut o = vec![0u8; 8 * 8 * 3];
+        let p = params(Filter::Bilinear, 8, 8, maps[1]);
+        assert!(warp_bilinear_u8(&data[1..], 16, 16, 3, true, &p, &mut o).is_err());
+        assert!(warp_bilinear_u8(&data, 16, 16, 3, true, &p, &mut o[1..]).is_err());
+        assert!(warp_bilinear_u8(&data, 16, 16, 3, true, &params(Filter::Aniso, 8, 8, maps[1]), &mut o).is_err());
+        let mut bad = p;
+        bad.map[0][0] = f64::NAN;
+        assert!(warp_bilinear_u8(&data, 16, 16, 3, true, &bad, &mut o).is_err());
+    }
+
     #[test]
     fn remap_of_the_maps_coordinates_equals_the_projective_warp() {
         let m = homography();
@@ -705,20 +862,31 @@ mod tests {
         assert_eq!(out, data);
     }
 
+    /// The output encoder (SIMD where the CPU has it, scalar tail) against the
+    /// core's sRGB and unorm encoders, value by value, for 1 to 4 channels.
     #[test]
-    fn fast_srgb8_encoder_equals_the_core_one() {
-        let t = srgb8_enc();
-        for k in 0..=400_000u32 {
-            let l = k as f32 / 400_000.0;
-            assert_eq!(srgb8_fast(t, l), srgb::linear_to_srgb8(l), "{l}");
-        }
+    fn u8_encoder_equals_the_core_encoders() {
+        let t = srgb::srgb8_encoder();
+        let mut vals: Vec<f32> = (0..=100_000u32).map(|k| k as f32 / 100_000.0).collect();
         for &m in &t.mid[..255] {
-            for l in [m, f32::from_bits(m.to_bits() - 1), f32::from_bits(m.to_bits() + 1)] {
-                assert_eq!(srgb8_fast(t, l), srgb::linear_to_srgb8(l), "{l}");
-            }
+            vals.extend([m, f32::from_bits(m.to_bits() - 1), f32::from_bits(m.to_bits() + 1)]);
         }
-        for l in [f32::NAN, -1.0, -0.0, 1.0, 1.5, f32::INFINITY, f32::NEG_INFINITY] {
-            assert_eq!(srgb8_fast(t, l), srgb::linear_to_srgb8(l), "{l}");
+        vals.extend([f32::NAN, -1.0, -0.0, 1.0, 1.5, f32::INFINITY, f32::NEG_INFINITY, 0.5 / 255.0, 1e-30]);
+        #[cfg(target_arch = "x86_64")]
+        eprintln!("avx512 encoder: {}", crate::simd::warp512::encode_supported());
+        for c in 1..=4usize {
+            let colour = colour_channels(c as u32) as usize;
+            for srgb in [true, false] {
+                let colour = if srgb { colour } else { 0 };
+                let n = vals.len() / c * c - 5 * c; // a tail the SIMD loop does not cover
+                let lin = &vals[..n];
+                let mut o = vec![7u8; n];
+                encode_u8(&mut o, lin, c, colour);
+                for (i, (&e, &l)) in o.iter().zip(lin).enumerate() {
+                    let want = if i % c < colour { srgb::linear_to_srgb8(l) } else { unorm8(l) };
+                    assert_eq!(e, want, "value {l} at {i}, {c} channels, srgb {srgb}");
+                }
+            }
         }
     }
 

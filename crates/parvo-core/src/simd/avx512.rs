@@ -925,3 +925,198 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
         store3(acc, dst)
     }
 }
+
+// ------------------------------------------------- direct bilinear warp
+
+/// An 8-bit image sampled where it lies (the caller's buffer: no copy, no
+/// pyramid) for a bilinear projective warp encoded to 8 bits in the same pass.
+pub(crate) struct Direct<'a> {
+    /// Row-major, `channels` (3 or 4) bytes per texel.
+    pub data: &'a [u8],
+    pub width: u32,
+    pub height: u32,
+    pub channels: usize,
+    pub srgb: bool,
+    pub wrap_u: Wrap,
+    pub wrap_v: Wrap,
+    /// Linear values, as `Sampler::border` and `WarpParams::cval`.
+    pub border: [f32; 4],
+    pub cval: [f32; 4],
+}
+
+/// Whether [`warp_bilinear_direct`] runs on this CPU (it decodes sRGB by VBMI byte permutes).
+pub(crate) fn direct_supported() -> bool {
+    supported() && vbmi() && is_x86_feature_detected!("avx512vbmi")
+}
+
+/// Output pixels `base .. base + out.len() / channels` of a `cols`-wide frame
+/// under the normalised map `n` (see `crate::warp`): the same source points,
+/// texels, weights, blends and encoding as the texture path (`chunk` on a
+/// level-0-only RGBA copy, then the warp's 8-bit encoder), without the copy or
+/// the intermediate arrays. RGB texels are gathered as unaligned 32-bit words
+/// at 3 bytes per texel (the spare byte is ignored); the last texel of the
+/// image is read one byte lower and shifted, so no read leaves the buffer.
+/// Returns how many pixels had a source point.
+///
+/// # Safety
+/// [`direct_supported`] must be true; `d.data` must hold width * height * channels bytes.
+#[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx2,fma")]
+pub(crate) unsafe fn warp_bilinear_direct(
+    d: &Direct<'_>,
+    n: &[[f64; 3]; 3],
+    side: f64,
+    cols: usize,
+    base: usize,
+    out: &mut [u8],
+) -> u64 {
+    match (d.srgb, d.channels == 4) {
+        (true, false) => direct_k::<DEC_SRGB_VBMI, false>(d, n, side, cols, base, out),
+        (true, true) => direct_k::<DEC_SRGB_VBMI, true>(d, n, side, cols, base, out),
+        (false, false) => direct_k::<DEC_LINEAR, false>(d, n, side, cols, base, out),
+        (false, true) => direct_k::<DEC_LINEAR, true>(d, n, side, cols, base, out),
+    }
+}
+
+#[inline(always)]
+unsafe fn direct_k<const DEC: u8, const A: bool>(
+    d: &Direct<'_>,
+    n: &[[f64; 3]; 3],
+    side: f64,
+    cols: usize,
+    base: usize,
+    out: &mut [u8],
+) -> u64 {
+    use super::warp512::{encode16, row_abc, uv16};
+    let c = nch(A);
+    debug_assert_eq!(d.channels, c);
+    debug_assert_eq!(d.data.len(), d.width as usize * d.height as usize * c);
+    let plan = Plan {
+        texels: d.data,
+        offsets: vec![0],
+        w0: d.width as i32,
+        h0: d.height as i32,
+        q: 0,
+        wrap_u: d.wrap_u,
+        wrap_v: d.wrap_v,
+        border: d.border,
+        lod: crate::lod::LodParams::default(),
+        mode: MipMode::None,
+        bilinear: true,
+        srgb: d.srgb,
+        channels: c,
+        aniso: None,
+        profile: false,
+    };
+    let k = make_k::<DEC>(&plan);
+    let lv = level(&k, _mm512_setzero_si512());
+    let last = i!((d.width * d.height - 1) as i32);
+    let enc = crate::srgb::srgb8_encoder();
+    // Which channels are encoded as unorm (all of a linear image, alpha of any).
+    let unorm: [__mmask16; 4] = [0, 1, 2, 3].map(|ch| if !d.srgb || ch == 3 { 0xffff } else { 0 });
+    // Byte e of 16 interleaved pixels comes from channel e % c, pixel e / c.
+    let mut pick = [0u8; 64];
+    for (e, p) in pick.iter_mut().enumerate() {
+        *p = ((e % c) * 16 + e / c) as u8;
+    }
+    let pick = _mm512_loadu_si512(pick.as_ptr() as *const _);
+    let npx = out.len() / c;
+    let mut fin = 0u64;
+    let mut i = 0;
+    while i < npx {
+        let (row, col) = ((base + i) / cols, (base + i) % cols);
+        let run = (cols - col).min(npx - i);
+        let abc = row_abc(n, row as f64);
+        let mut j = 0;
+        while j < run {
+            let m = (run - j).min(L);
+            let (u, v, keep) = uv16(n, side, abc, (col + j) as f64);
+            let keep = keep & if m == L { 0xffff } else { (1u16 << m) - 1 };
+            // As `batch` at level 0: lanes without a source point read nothing.
+            let u = _mm512_maskz_mov_ps(keep, reduce(k.wu, u));
+            let v = _mm512_maskz_mov_ps(keep, reduce(k.wv, v));
+            let mut px = recon_direct::<DEC, A>(&k, &lv, u, v, keep, last);
+            let mut e = _mm512_setzero_si512();
+            for ch in 0..c {
+                let x = if k.scale[ch] == 1.0 { px[ch] } else { _mm512_mul_ps(px[ch], f!(k.scale[ch])) };
+                px[ch] = _mm512_mask_mov_ps(f!(d.cval[ch]), keep, x);
+                let b = encode16(px[ch], unorm[ch], enc);
+                e = match ch {
+                    0 => _mm512_castsi128_si512(b),
+                    1 => _mm512_inserti32x4::<1>(e, b),
+                    2 => _mm512_inserti32x4::<2>(e, b),
+                    _ => _mm512_inserti32x4::<3>(e, b),
+                };
+            }
+            let bytes = _mm512_permutexvar_epi8(pick, e);
+            let mask: u64 = if m * c == 64 { !0 } else { (1u64 << (m * c)) - 1 };
+            _mm512_mask_storeu_epi8(out.as_mut_ptr().add((i + j) * c) as *mut i8, mask, bytes);
+            fin += keep.count_ones() as u64;
+            j += m;
+        }
+        i += run;
+    }
+    fin
+}
+
+/// `recon` (bilinear) at level 0 of an image with `nch(A)` bytes per texel.
+#[inline(always)]
+unsafe fn recon_direct<const DEC: u8, const A: bool>(
+    k: &K,
+    lv: &Lv,
+    u: __m512,
+    v: __m512,
+    active: __mmask16,
+    last: __m512i,
+) -> [__m512; 4] {
+    let x = _mm512_sub_ps(_mm512_mul_ps(u, lv.wf), f!(0.5));
+    let y = _mm512_sub_ps(_mm512_mul_ps(v, lv.hf), f!(0.5));
+    let (xf, yf) = (floor(x), floor(y));
+    let (s, t) = (_mm512_sub_ps(x, xf), _mm512_sub_ps(y, yf));
+    let (i0, j0) = (_mm512_cvttps_epi32(xf), _mm512_cvttps_epi32(yf));
+    let one = i!(1);
+    let i0w = wrap::<false>(k.wu, k.pow2, i0, lv.w);
+    let i1w = wrap::<false>(k.wu, k.pow2, _mm512_add_epi32(i0, one), lv.w);
+    let j0w = wrap::<false>(k.wv, k.pow2, j0, lv.h);
+    let j1w = wrap::<false>(k.wv, k.pow2, _mm512_add_epi32(j0, one), lv.h);
+    let r0 = _mm512_mullo_epi32(j0w, lv.w);
+    let r1 = _mm512_mullo_epi32(j1w, lv.w);
+    let c00 = texel_direct::<DEC, A>(k, r0, i0w, j0w, active, last);
+    let c10 = texel_direct::<DEC, A>(k, r0, i1w, j0w, active, last);
+    let c01 = texel_direct::<DEC, A>(k, r1, i0w, j1w, active, last);
+    let c11 = texel_direct::<DEC, A>(k, r1, i1w, j1w, active, last);
+    let r0 = lerp4::<A>(s, c00, c10);
+    let r1 = lerp4::<A>(s, c01, c11);
+    lerp4::<A>(t, r0, r1)
+}
+
+/// `texel` for 4 bytes per texel (one aligned word) or 3 (an unaligned word
+/// at 3 idx, the one past the last texel taken from a byte lower).
+#[inline(always)]
+unsafe fn texel_direct<const DEC: u8, const A: bool>(
+    k: &K,
+    row: __m512i,
+    i: __m512i,
+    j: __m512i,
+    active: __mmask16,
+    last: __m512i,
+) -> [__m512; 4] {
+    let idx = _mm512_add_epi32(row, i);
+    let zero = _mm512_setzero_si512();
+    let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
+    let t = if A {
+        _mm512_mask_i32gather_epi32::<4>(zero, active & !b, idx, k.data)
+    } else {
+        let end = _mm512_cmpeq_epi32_mask(idx, last);
+        let off = _mm512_add_epi32(idx, _mm512_add_epi32(idx, idx));
+        let off = _mm512_mask_sub_epi32(off, end, off, i!(1));
+        let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
+        _mm512_mask_srli_epi32::<8>(t, end, t)
+    };
+    let mut px = decode::<DEC, A>(k, t);
+    if k.border_on {
+        for c in 0..nch(A) {
+            px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
+        }
+    }
+    px
+}

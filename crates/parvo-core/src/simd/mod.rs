@@ -34,6 +34,11 @@ use rayon::prelude::*;
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+pub(crate) mod pyramid;
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod warp512;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use avx512::{direct_supported, warp_bilinear_direct, Direct};
 
 /// Tests only: make the AVX-512 kernel decode sRGB by table gathers even
 /// where the CPU has VBMI, so that both of its sRGB paths are checked.
