@@ -502,12 +502,31 @@ def _remap_coords(mx: AnyArray, my: AnyArray, jacobian: Any, src: _Source, need_
 
 
 def _rho_max(dx: F32, dy: F32, w: int, h: int) -> float:
-    """Largest GL rho (longest derivative, in level-0 texels) over the finite samples."""
-    s = np.array([w, h], np.float32)
-    a = np.einsum("ij,ij->i", dx * s, dx * s)
-    b = np.einsum("ij,ij->i", dy * s, dy * s)
-    m = np.fmax(a, b)
-    m = m[np.isfinite(m)]
+    """The largest GL rho (longest derivative, in level-0 texels; non-finite components as 0), exact
+    in how it compares with 1 (all the callers ask): from the per-component maxima, the longest
+    single component is a lower bound and the longest combination an upper bound (at most
+    sqrt(2) times it); only when 1 lies between them is every sample's rho computed."""
+    s = np.array([w, h], np.float64)
+
+    def longest(col: AnyArray) -> float:
+        if not col.size:
+            return 0.0
+        m = float(np.abs(col).max())
+        if not math.isfinite(m):  # non-finite components do not count (as 0)
+            fin = col[np.isfinite(col)]
+            m = float(np.abs(fin).max()) if fin.size else 0.0
+        return m
+
+    parts = [np.array([longest(d[:, 0]), longest(d[:, 1])]) * s for d in (dx, dy)]
+    lower = max(float(p.max()) for p in parts)
+    upper = max(float(np.hypot(p[0], p[1])) for p in parts)
+    if lower > 1.0 or upper <= 1.0:
+        return lower if lower > 1.0 else upper
+    m = np.zeros(dx.shape[0], np.float64)
+    for d in (dx, dy):
+        q = (d.astype(np.float64) * s) ** 2
+        q[~np.isfinite(q)] = 0.0
+        np.fmax(m, q[:, 0] + q[:, 1], out=m)
     return float(np.sqrt(m.max())) if m.size else 0.0
 
 

@@ -4,6 +4,7 @@ independent numpy model of cv2.remap's INTER_LINEAR rule, analytic Jacobians,
 and the bad-input contract. Small images only: the whole file runs in seconds."""
 
 import inspect
+import math
 
 import numpy as np
 import pytest
@@ -758,3 +759,32 @@ def test_uint8_bilinear_in_place_equals_the_texture_path(rng, channels, srgb):
         # Beyond the horizon pixels are cval, whatever the border.
         assert (a[:5, 40:] == 77).all() and not (a[:, :30] == 77).all()
 
+
+
+def test_rho_max_compares_with_one_like_the_exact_maximum(rng):
+    # remap decides whether to build a pyramid from rho_max > 1; the fast bounds must give
+    # the exact answer, also where the longest derivative combines two components.
+    w, h = 40, 30
+    s = np.array([w, h], np.float64)
+
+    def exact(dx, dy):
+        m = []
+        for d in (dx, dy):
+            q = (d.astype(np.float64) * s) ** 2
+            m.append(np.where(np.isfinite(q), q, 0.0).sum(1))
+        return float(np.sqrt(np.fmax(*m).max()))
+
+    cases = [
+        (np.array([[0.9 / w, 0.9 / h]]), np.zeros((1, 2))),  # 1.27: only the combination is above 1
+        (np.array([[0.9 / w, 0.0], [0.0, 0.9 / h]]), np.zeros((2, 2))),  # 0.9 though the bound is 1.27
+        (np.array([[0.0, 0.0]]), np.array([[1.5 / w, 0.0]])),  # 1.5 from dy alone
+        (np.array([[0.2 / w, np.nan], [np.inf, 0.1 / h]]), np.zeros((2, 2))),  # non-finite parts count as 0
+    ]
+    for scale in (0.3, 0.8, 1.1, 4.0):
+        cases.append((rng.standard_normal((5000, 2)) * scale / w, rng.standard_normal((5000, 2)) * scale / h))
+    for dx, dy in cases:
+        dx, dy = dx.astype(np.float32), dy.astype(np.float32)
+        got, want = pw._rho_max(dx, dy, w, h), exact(dx, dy)
+        assert (got > 1.0) == (want > 1.0), (got, want)
+        # (a bound within sqrt(2) of the maximum where the comparison is already decided)
+        assert want / math.sqrt(2) * (1 - 1e-6) <= got <= want * math.sqrt(2) * (1 + 1e-6)
