@@ -46,6 +46,8 @@ struct K {
     wu: Wrap,
     wv: Wrap,
     border_on: bool,
+    /// Index of the last texel of level 0 (the 3-byte fetch of `texel`).
+    last: __m512i,
     /// The border colour in the units texels are filtered in.
     border: [__m512; 4],
     /// Texels are filtered as integer codes 0..255 where they are not sRGB
@@ -273,6 +275,7 @@ unsafe fn make_k<const DEC: u8>(p: &Plan<'_>) -> K {
         wu: p.wrap_u,
         wv: p.wrap_v,
         border_on: p.wrap_u == Wrap::ClampToBorder || p.wrap_v == Wrap::ClampToBorder,
+        last: i!(p.w0 * p.h0 - 1),
         border: [0, 1, 2, 3].map(|c| f!(p.border[c] / scale[c])),
         scale,
         planes: if DEC == DEC_SRGB_VBMI { srgb_planes() } else { [_mm512_setzero_si512(); 12] },
@@ -551,9 +554,10 @@ unsafe fn wrap<const RP: bool>(mode: Wrap, pow2: bool, i: __m512i, n: __m512i) -
 }
 
 /// The texels at wrapped column `i` of the row starting at texel `row` (row
-/// `j`, negative for the border).
+/// `j`, negative for the border). `B3`: the texels are 3 bytes each where they
+/// lie (the direct warp's RGB image), not 32-bit words.
 #[inline(always)]
-unsafe fn texel<const DEC: u8, const A: bool>(
+unsafe fn texel<const DEC: u8, const A: bool, const B3: bool>(
     k: &K,
     row: __m512i,
     i: __m512i,
@@ -562,18 +566,25 @@ unsafe fn texel<const DEC: u8, const A: bool>(
 ) -> [__m512; 4] {
     let idx = _mm512_add_epi32(row, i);
     let zero = _mm512_setzero_si512();
+    let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
+    let t = if B3 {
+        // An unaligned word at 3 idx (its spare byte ignored); the last texel of
+        // the image from a byte lower, shifted, so no read leaves the buffer.
+        let end = _mm512_cmpeq_epi32_mask(idx, k.last);
+        let off = _mm512_add_epi32(idx, _mm512_add_epi32(idx, idx));
+        let off = _mm512_mask_sub_epi32(off, end, off, i!(1));
+        let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
+        _mm512_mask_srli_epi32::<8>(t, end, t)
+    } else {
+        _mm512_mask_i32gather_epi32::<4>(zero, active & !b, idx, k.data)
+    };
+    let mut px = decode::<DEC, A>(k, t);
     if k.border_on {
-        let b = _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero);
-        let t = _mm512_mask_i32gather_epi32::<4>(zero, active & !b, idx, k.data);
-        let mut px = decode::<DEC, A>(k, t);
         for c in 0..nch(A) {
             px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
         }
-        px
-    } else {
-        let t = _mm512_mask_i32gather_epi32::<4>(zero, active, idx, k.data);
-        decode::<DEC, A>(k, t)
     }
+    px
 }
 
 #[inline(always)]
@@ -618,7 +629,7 @@ unsafe fn lerp4<const A: bool>(t: __m512, a: [__m512; 4], b: [__m512; 4]) -> [__
 }
 
 #[inline(always)]
-unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const B3: bool>(
     k: &K,
     lv: &Lv,
     u: __m512,
@@ -638,10 +649,10 @@ unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
         let j1w = wrap::<RP>(k.wv, k.pow2, _mm512_add_epi32(j0, one), lv.h);
         let r0 = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(j0w, lv.w));
         let r1 = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(j1w, lv.w));
-        let c00 = texel::<DEC, A>(k, r0, i0w, j0w, active);
-        let c10 = texel::<DEC, A>(k, r0, i1w, j0w, active);
-        let c01 = texel::<DEC, A>(k, r1, i0w, j1w, active);
-        let c11 = texel::<DEC, A>(k, r1, i1w, j1w, active);
+        let c00 = texel::<DEC, A, B3>(k, r0, i0w, j0w, active);
+        let c10 = texel::<DEC, A, B3>(k, r0, i1w, j0w, active);
+        let c01 = texel::<DEC, A, B3>(k, r1, i0w, j1w, active);
+        let c11 = texel::<DEC, A, B3>(k, r1, i1w, j1w, active);
         let r0 = lerp4::<A>(s, c00, c10);
         let r1 = lerp4::<A>(s, c01, c11);
         lerp4::<A>(t, r0, r1)
@@ -650,7 +661,7 @@ unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
         let j = _mm512_cvttps_epi32(floor(_mm512_mul_ps(v, lv.hf)));
         let (iw, jw) = (wrap::<RP>(k.wu, k.pow2, i, lv.w), wrap::<RP>(k.wv, k.pow2, j, lv.h));
         let row = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(jw, lv.w));
-        texel::<DEC, A>(k, row, iw, jw, active)
+        texel::<DEC, A, B3>(k, row, iw, jw, active)
     }
 }
 
@@ -675,13 +686,13 @@ unsafe fn batch<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
     let two = two & fin;
     cnt.l1 += fin.count_ones() as u64;
     cnt.l2 += two.count_ones() as u64;
-    let mut px = recon::<BIL, DEC, A, RP>(k, la, u, v, fin);
+    let mut px = recon::<BIL, DEC, A, RP, false>(k, la, u, v, fin);
     if two != 0 {
         let lb2 = match db {
             Some(d) => level(k, d),
             None => *lb,
         };
-        let pb = recon::<BIL, DEC, A, RP>(k, &lb2, u, v, two);
+        let pb = recon::<BIL, DEC, A, RP, false>(k, &lb2, u, v, two);
         let bl = lerp4::<A>(frac, px, pb);
         for c in 0..nch(A) {
             px[c] = _mm512_mask_mov_ps(px[c], two, bl[c]);
@@ -884,10 +895,10 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
         let vv = _mm512_mask_add_ps(v0, !single, v0, _mm512_mul_ps(t, majv));
         let uu = _mm512_maskz_mov_ps(active, reduce(wu, uu));
         let vv = _mm512_maskz_mov_ps(active, reduce(wv, vv));
-        let mut px = recon::<true, DEC, A, RP>(k, &la, uu, vv, active);
+        let mut px = recon::<true, DEC, A, RP, false>(k, &la, uu, vv, active);
         let t2 = active & two;
         if t2 != 0 {
-            let pb = recon::<true, DEC, A, RP>(k, &lb, uu, vv, t2);
+            let pb = recon::<true, DEC, A, RP, false>(k, &lb, uu, vv, t2);
             let bl = lerp4::<A>(frac, px, pb);
             for c in 0..nch(A) {
                 px[c] = _mm512_mask_mov_ps(px[c], t2, bl[c]);
@@ -1009,7 +1020,6 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
     };
     let k = make_k::<DEC>(&plan);
     let lv = level(&k, _mm512_setzero_si512());
-    let last = i!((d.width * d.height - 1) as i32);
     let enc = crate::srgb::srgb8_encoder();
     // Which channels are encoded as unorm (all of a linear image, alpha of any).
     let unorm: [__mmask16; 4] = [0, 1, 2, 3].map(|ch| if !d.srgb || ch == 3 { 0xffff } else { 0 });
@@ -1034,7 +1044,12 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
             // As `batch` at level 0: lanes without a source point read nothing.
             let u = _mm512_maskz_mov_ps(keep, reduce(k.wu, u));
             let v = _mm512_maskz_mov_ps(keep, reduce(k.wv, v));
-            let mut px = recon_direct::<DEC, A>(&k, &lv, u, v, keep, last);
+            // RGB images are read where they lie, 3 bytes per texel.
+            let mut px = if A {
+                recon::<true, DEC, A, false, false>(&k, &lv, u, v, keep)
+            } else {
+                recon::<true, DEC, A, false, true>(&k, &lv, u, v, keep)
+            };
             let mut e = _mm512_setzero_si512();
             for ch in 0..c {
                 let x = if k.scale[ch] == 1.0 { px[ch] } else { _mm512_mul_ps(px[ch], f!(k.scale[ch])) };
@@ -1056,67 +1071,4 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
         i += run;
     }
     fin
-}
-
-/// `recon` (bilinear) at level 0 of an image with `nch(A)` bytes per texel.
-#[inline(always)]
-unsafe fn recon_direct<const DEC: u8, const A: bool>(
-    k: &K,
-    lv: &Lv,
-    u: __m512,
-    v: __m512,
-    active: __mmask16,
-    last: __m512i,
-) -> [__m512; 4] {
-    let x = _mm512_sub_ps(_mm512_mul_ps(u, lv.wf), f!(0.5));
-    let y = _mm512_sub_ps(_mm512_mul_ps(v, lv.hf), f!(0.5));
-    let (xf, yf) = (floor(x), floor(y));
-    let (s, t) = (_mm512_sub_ps(x, xf), _mm512_sub_ps(y, yf));
-    let (i0, j0) = (_mm512_cvttps_epi32(xf), _mm512_cvttps_epi32(yf));
-    let one = i!(1);
-    let i0w = wrap::<false>(k.wu, k.pow2, i0, lv.w);
-    let i1w = wrap::<false>(k.wu, k.pow2, _mm512_add_epi32(i0, one), lv.w);
-    let j0w = wrap::<false>(k.wv, k.pow2, j0, lv.h);
-    let j1w = wrap::<false>(k.wv, k.pow2, _mm512_add_epi32(j0, one), lv.h);
-    let r0 = _mm512_mullo_epi32(j0w, lv.w);
-    let r1 = _mm512_mullo_epi32(j1w, lv.w);
-    let c00 = texel_direct::<DEC, A>(k, r0, i0w, j0w, active, last);
-    let c10 = texel_direct::<DEC, A>(k, r0, i1w, j0w, active, last);
-    let c01 = texel_direct::<DEC, A>(k, r1, i0w, j1w, active, last);
-    let c11 = texel_direct::<DEC, A>(k, r1, i1w, j1w, active, last);
-    let r0 = lerp4::<A>(s, c00, c10);
-    let r1 = lerp4::<A>(s, c01, c11);
-    lerp4::<A>(t, r0, r1)
-}
-
-/// `texel` for 4 bytes per texel (one aligned word) or 3 (an unaligned word
-/// at 3 idx, the one past the last texel taken from a byte lower).
-#[inline(always)]
-unsafe fn texel_direct<const DEC: u8, const A: bool>(
-    k: &K,
-    row: __m512i,
-    i: __m512i,
-    j: __m512i,
-    active: __mmask16,
-    last: __m512i,
-) -> [__m512; 4] {
-    let idx = _mm512_add_epi32(row, i);
-    let zero = _mm512_setzero_si512();
-    let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
-    let t = if A {
-        _mm512_mask_i32gather_epi32::<4>(zero, active & !b, idx, k.data)
-    } else {
-        let end = _mm512_cmpeq_epi32_mask(idx, last);
-        let off = _mm512_add_epi32(idx, _mm512_add_epi32(idx, idx));
-        let off = _mm512_mask_sub_epi32(off, end, off, i!(1));
-        let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
-        _mm512_mask_srli_epi32::<8>(t, end, t)
-    };
-    let mut px = decode::<DEC, A>(k, t);
-    if k.border_on {
-        for c in 0..nch(A) {
-            px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
-        }
-    }
-    px
 }

@@ -301,7 +301,7 @@ pub(crate) mod x86 {
     }
 
     #[inline(always)]
-    unsafe fn enc_unorm_512(v: __m512) -> __m512i {
+    pub(crate) unsafe fn enc_unorm_512(v: __m512) -> __m512i {
         // (x * 255 + 0.5).clamp(0, 255) as u8, NaN -> 0 (max returns its second operand).
         let t = _mm512_add_ps(_mm512_mul_ps(v, _mm512_set1_ps(255.0)), _mm512_set1_ps(0.5));
         _mm512_cvttps_epi32(_mm512_min_ps(_mm512_max_ps(t, _mm512_setzero_ps()), _mm512_set1_ps(255.0)))

@@ -42,40 +42,28 @@ pub(crate) unsafe fn row_coords(
     let m = uv.len();
     let derivs = !dx.is_empty();
     debug_assert!(!derivs || (dx.len() >= m && dy.len() >= m));
+    let abc = row_abc(n, row);
     let s = _mm512_set1_pd;
-    let (a, b, c) = (s(n[2][1] * row + n[2][2]), s(n[0][1] * row + n[0][2]), s(n[1][1] * row + n[1][2]));
     let (n00, n10, n20, n01, n11, n21) = (s(n[0][0]), s(n[1][0]), s(n[2][0]), s(n[0][1]), s(n[1][1]), s(n[2][1]));
-    let sidev = s(side);
-    let one = s(1.0);
-    let lanes = _mm512_setr_pd(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
-    let inf = _mm256_set1_ps(f32::INFINITY);
     let nan = _mm512_set1_ps(f32::NAN);
     let mut bad = 0usize;
     let mut k = 0usize;
     while k + 8 <= m {
-        let col = _mm512_add_pd(s((col0 + k) as f64), lanes);
-        let w = _mm512_add_pd(_mm512_mul_pd(n20, col), a);
-        let iw = _mm512_div_pd(one, w);
-        let u = _mm512_mul_pd(_mm512_add_pd(_mm512_mul_pd(n00, col), b), iw);
-        let v = _mm512_mul_pd(_mm512_add_pd(_mm512_mul_pd(n10, col), c), iw);
-        let (uf, vf) = (_mm512_cvtpd_ps(u), _mm512_cvtpd_ps(v));
-        let front = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_mul_pd(w, sidev), _mm512_setzero_pd());
-        let mut sum = _mm256_add_ps(uf, vf);
-        let q = interleave(uf, vf);
+        let p = point8(n, side, abc, (col0 + k) as f64);
+        let q = interleave(p.uf, p.vf);
+        let mut sum = _mm256_add_ps(p.uf, p.vf);
         if derivs {
-            let (dxu, dxv) = (deriv(n00, u, n20, iw), deriv(n10, v, n20, iw));
-            let (dyu, dyv) = (deriv(n01, u, n21, iw), deriv(n11, v, n21, iw));
+            let (dxu, dxv) = (deriv(n00, p.u, n20, p.iw), deriv(n10, p.v, n20, p.iw));
+            let (dyu, dyv) = (deriv(n01, p.u, n21, p.iw), deriv(n11, p.v, n21, p.iw));
             sum = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(sum, dxu), dxv), dyu), dyv);
-            let fin = _mm256_cmp_ps_mask::<_CMP_LT_OQ>(_mm256_andnot_ps(_mm256_set1_ps(-0.0), sum), inf);
-            let keep = (front & fin) as u16;
+            let keep = (p.front & finite8(sum)) as u16;
             let k2 = keep_pairs(keep);
             _mm512_storeu_ps(dx.as_mut_ptr().add(k) as *mut f32, _mm512_maskz_mov_ps(k2, interleave(dxu, dxv)));
             _mm512_storeu_ps(dy.as_mut_ptr().add(k) as *mut f32, _mm512_maskz_mov_ps(k2, interleave(dyu, dyv)));
             _mm512_storeu_ps(uv.as_mut_ptr().add(k) as *mut f32, _mm512_mask_mov_ps(nan, k2, q));
             bad += 8 - keep.count_ones() as usize;
         } else {
-            let fin = _mm256_cmp_ps_mask::<_CMP_LT_OQ>(_mm256_andnot_ps(_mm256_set1_ps(-0.0), sum), inf);
-            let keep = (front & fin) as u16;
+            let keep = (p.front & finite8(sum)) as u16;
             _mm512_storeu_ps(uv.as_mut_ptr().add(k) as *mut f32, _mm512_mask_mov_ps(nan, keep_pairs(keep), q));
             bad += 8 - keep.count_ones() as usize;
         }
@@ -84,40 +72,53 @@ pub(crate) unsafe fn row_coords(
     (bad, k)
 }
 
+/// The source points of 8 pixels `col .. col + 8` of a row (`abc` from [`row_abc`]).
+struct Point8 {
+    iw: __m512d,
+    u: __m512d,
+    v: __m512d,
+    uf: __m256,
+    vf: __m256,
+    /// On the image's side of the horizon.
+    front: __mmask8,
+}
+
+#[inline(always)]
+unsafe fn point8(n: &[[f64; 3]; 3], side: f64, abc: [f64; 3], col: f64) -> Point8 {
+    let s = _mm512_set1_pd;
+    let col = _mm512_add_pd(s(col), _mm512_setr_pd(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0));
+    let w = _mm512_add_pd(_mm512_mul_pd(s(n[2][0]), col), s(abc[0]));
+    let iw = _mm512_div_pd(s(1.0), w);
+    let u = _mm512_mul_pd(_mm512_add_pd(_mm512_mul_pd(s(n[0][0]), col), s(abc[1])), iw);
+    let v = _mm512_mul_pd(_mm512_add_pd(_mm512_mul_pd(s(n[1][0]), col), s(abc[2])), iw);
+    let front = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_mul_pd(w, s(side)), _mm512_setzero_pd());
+    Point8 { iw, u, v, uf: _mm512_cvtpd_ps(u), vf: _mm512_cvtpd_ps(v), front }
+}
+
+/// Lanes whose value is finite (|x| < inf; NaN is not).
+#[inline(always)]
+unsafe fn finite8(x: __m256) -> __mmask8 {
+    _mm256_cmp_ps_mask::<_CMP_LT_OQ>(_mm256_andnot_ps(_mm256_set1_ps(-0.0), x), _mm256_set1_ps(f32::INFINITY))
+}
+
 /// (p - x r) / w as f32: one entry of the Jacobian.
 #[inline(always)]
 unsafe fn deriv(p: __m512d, x: __m512d, r: __m512d, iw: __m512d) -> __m256 {
     _mm512_cvtpd_ps(_mm512_mul_pd(_mm512_sub_pd(p, _mm512_mul_pd(x, r)), iw))
 }
 
-/// Source points of 16 pixels `col .. col + 16` of a row (the row's constants
-/// `a, b, c` as in [`row_coords`]): u and v as f32, and which pixels have one.
-/// The same operations as [`row_coords`].
+/// Source points of 16 pixels `col .. col + 16` of a row (`abc` from
+/// [`row_abc`]): u and v as f32, and which pixels have one, as [`row_coords`].
 #[inline(always)]
 pub(crate) unsafe fn uv16(n: &[[f64; 3]; 3], side: f64, abc: [f64; 3], col: f64) -> (__m512, __m512, __mmask16) {
-    let s = _mm512_set1_pd;
-    let lanes = _mm512_setr_pd(0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0);
-    let inf = _mm256_set1_ps(f32::INFINITY);
-    let mut u = [_mm256_setzero_ps(); 2];
-    let mut v = [_mm256_setzero_ps(); 2];
-    let mut keep = 0u16;
-    for h in 0..2 {
-        let col = _mm512_add_pd(s(col + 8.0 * h as f64), lanes);
-        let w = _mm512_add_pd(_mm512_mul_pd(s(n[2][0]), col), s(abc[0]));
-        let iw = _mm512_div_pd(s(1.0), w);
-        u[h] = _mm512_cvtpd_ps(_mm512_mul_pd(_mm512_add_pd(_mm512_mul_pd(s(n[0][0]), col), s(abc[1])), iw));
-        v[h] = _mm512_cvtpd_ps(_mm512_mul_pd(_mm512_add_pd(_mm512_mul_pd(s(n[1][0]), col), s(abc[2])), iw));
-        let front = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_mul_pd(w, s(side)), _mm512_setzero_pd());
-        let sum = _mm256_add_ps(u[h], v[h]);
-        let fin = _mm256_cmp_ps_mask::<_CMP_LT_OQ>(_mm256_andnot_ps(_mm256_set1_ps(-0.0), sum), inf);
-        keep |= ((front & fin) as u16) << (8 * h);
-    }
-    let uj = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(u[0]), u[1]);
-    let vj = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(v[0]), v[1]);
-    (uj, vj, keep)
+    let (p, q) = (point8(n, side, abc, col), point8(n, side, abc, col + 8.0));
+    let (kp, kq) = (p.front & finite8(_mm256_add_ps(p.uf, p.vf)), q.front & finite8(_mm256_add_ps(q.uf, q.vf)));
+    let u = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(p.uf), q.uf);
+    let v = _mm512_insertf32x8::<1>(_mm512_castps256_ps512(p.vf), q.vf);
+    (u, v, kp as u16 | (kq as u16) << 8)
 }
 
-/// The constants of output row `row` for [`uv16`].
+/// The constants of output row `row` for [`point8`]: the w, u w and v w rows at column 0.
 pub(crate) fn row_abc(n: &[[f64; 3]; 3], row: f64) -> [f64; 3] {
     [n[2][1] * row + n[2][2], n[0][1] * row + n[0][2], n[1][1] * row + n[1][2]]
 }
@@ -143,9 +144,7 @@ pub(crate) fn encode_supported() -> bool {
 /// NaN gives 0 either way.
 #[inline(always)]
 pub(crate) unsafe fn encode16(l: __m512, alpha: __mmask16, t: &Srgb8Encoder) -> __m128i {
-    let a = _mm512_mul_ps(l, _mm512_set1_ps(255.0));
-    let a = _mm512_min_ps(_mm512_max_ps(_mm512_add_ps(a, _mm512_set1_ps(0.5)), _mm512_setzero_ps()), _mm512_set1_ps(255.0));
-    let unorm = _mm512_cvttps_epi32(a);
+    let unorm = super::pyramid::x86::enc_unorm_512(l);
     if alpha == 0xffff {
         return _mm512_cvtepi32_epi8(unorm);
     }
