@@ -16,6 +16,7 @@ pub mod sample;
 pub mod sat;
 mod simd;
 pub mod srgb;
+pub mod storage_pool;
 pub mod texture;
 pub mod warp;
 pub mod wrap;

@@ -538,7 +538,7 @@ pub(crate) fn linear8_lut() -> &'static [f32; 256] {
 /// Storage for the whole pyramid with level 0 copied (padded) from the caller's
 /// data by `copy`, block by block in parallel; an empty `src` leaves level 0
 /// (still zero) to the caller.
-fn level0_storage<T: Copy + Default + Send + Sync>(
+fn level0_storage<T: Stored>(
     src: &[T],
     c: usize,
     sc: usize,
@@ -548,12 +548,49 @@ fn level0_storage<T: Copy + Default + Send + Sync>(
     // `vec![0; n]` is one calloc: the OS hands out zero pages lazily, so the
     // levels above 0 cost nothing until written and level 0 is written once,
     // in parallel blocks (a per-texel `extend` ran at ~5 ns/texel on RGB).
-    let mut v = vec![T::default(); total];
-    advise_huge_pages(&mut v);
+    let mut v = T::storage(total);
     const BLOCK: usize = 1 << 15; // texels per task
     let n0 = src.len() / c * sc;
     v[..n0].par_chunks_mut(BLOCK * sc).zip(src.par_chunks(BLOCK * c)).for_each(|(d, s)| copy(d, s));
     v
+}
+
+/// A texel storage type. The builder writes every element of the pyramid, so
+/// 8-bit storage may come back from [`crate::storage_pool`] with old bytes.
+trait Stored: Copy + Default + Send + Sync {
+    fn storage(total: usize) -> Vec<Self> {
+        let mut v = vec![Self::default(); total];
+        advise_huge_pages(&mut v);
+        v
+    }
+}
+#[cfg(test)]
+thread_local! {
+    /// Tests: fill new 8-bit storage with this byte (a recycled buffer's stale bytes).
+    static STALE: std::cell::Cell<Option<u8>> = const { std::cell::Cell::new(None) };
+}
+impl Stored for u8 {
+    fn storage(total: usize) -> Vec<u8> {
+        #[cfg(test)]
+        if let Some(b) = STALE.with(|s| s.get()) {
+            return vec![b; total];
+        }
+        crate::storage_pool::take(total).unwrap_or_else(|| {
+            let mut v = vec![0; total];
+            advise_huge_pages(&mut v);
+            v
+        })
+    }
+}
+impl Stored for u16 {}
+impl Stored for f32 {}
+
+impl Drop for Texture {
+    fn drop(&mut self) {
+        if let Texels::U8(v) = &mut self.texels {
+            crate::storage_pool::give(std::mem::take(v));
+        }
+    }
 }
 
 /// Ask for transparent huge pages on the 2 MiB-aligned interior of a large,
@@ -687,6 +724,33 @@ mod tests {
                             panic!("{w}x{h}x{c} srgb={srgb} cap={cap}: byte {i}: {} vs {}", got[i], want[i]);
                         }
                         assert_eq!(want.len(), got.len());
+                    }
+                }
+            }
+        }
+    }
+
+    /// Recycled storage (`storage_pool`) arrives with another texture's bytes:
+    /// every byte of the pyramid is written, so they never show. Every path of
+    /// the builder (SIMD fused, scalar fused, unfused, level 0 only), 1-4 channels.
+    #[test]
+    fn stale_storage_bytes_never_show() {
+        let sizes = [(64u32, 64u32), (37, 23), (130, 66), (96, 64), (4, 4), (1, 1)];
+        for (si, &(w, h)) in sizes.iter().enumerate() {
+            for c in 1..=4u32 {
+                let d = noise((w * h * c) as usize, 5 + si as u32 * 7 + c);
+                for (srgb, mipmaps, cap) in [(true, true, 0u8), (false, true, 0), (true, true, 1), (true, false, 0)] {
+                    let o = TextureOptions { srgb, mipmaps, ..Default::default() };
+                    let built = [0x00u8, 0xA5].map(|b| {
+                        STALE.with(|s| s.set(Some(b)));
+                        let (t, _) = build_capped(&d, w, h, c, o, cap);
+                        STALE.with(|s| s.set(None));
+                        t
+                    });
+                    let (Texels::U8(a), Texels::U8(b)) = (built[0].texels(), built[1].texels()) else { panic!() };
+                    assert_eq!(a.len(), b.len());
+                    if let Some(i) = a.iter().zip(b.iter()).position(|(x, y)| x != y) {
+                        panic!("{w}x{h}x{c} srgb={srgb} mipmaps={mipmaps} cap={cap}: byte {i} not written");
                     }
                 }
             }
