@@ -115,6 +115,16 @@ class TextureCore:
     ) -> npt.NDArray[np.float32]: ...
 
 def cli_main(argv: list[str]) -> int: ...
+def remap_bilinear_u8(
+    image: npt.NDArray[np.uint8],
+    uv: npt.NDArray[np.float32],
+    wrap_u: str,
+    wrap_v: str,
+    border: Tuple[float, float, float, float],
+    cval: Tuple[float, float, float, float],
+    srgb: bool,
+    out: npt.NDArray[np.uint8],
+) -> Dict[str, float]: ...
 def plane_scene(
     width: int, height: int
 ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.bool_]]: ...

@@ -846,6 +846,23 @@ def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
     return result
 
 
+def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str,
+                  border_lin: npt.NDArray[np.float64], uv: F32, out: Optional[AnyArray]) -> Optional[AnyArray]:
+    """:func:`_direct_bilinear` for a remap: the uint8 array sampled where it lies at the given
+    coordinates (uv NaN where a pixel has no source point); None where that does not apply."""
+    if filter != "bilinear" or src.array is None or src.dtype != np.uint8 or src.channels > 4:
+        return None
+    if out is not None and not (out.dtype == np.uint8 and out.flags.c_contiguous):
+        return None
+    c = src.channels
+    shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, c)
+    result = out if out is not None else np.empty(shape, np.uint8)
+    img = np.ascontiguousarray(src.array).reshape(src.height, src.width, c)
+    lin = _pad4(border_lin)
+    _parvo.remap_bilinear_u8(img, uv, wrap, wrap, lin, lin, src.srgb, result.reshape(rows * cols, c))
+    return result
+
+
 def _block_view(co: _Coords, cols: int) -> Callable[[int, int], _Coords]:
     """Row blocks of whole-frame coordinates (views, no copies)."""
     def block(r0: int, r1: int) -> _Coords:
@@ -1011,6 +1028,10 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     co = _remap_coords(mx, my, jacobian, src, filt not in _POINT_FILTERS)
     mip = _needs_mipmaps(filt, co.rho_max)
     if _HAS_NATIVE and _USE_NATIVE:
+        direct = _direct_remap(src, rows, cols, filt, wrap, cv, co.uv, o)
+        if direct is not None:
+            return direct
+
         def one(core: _parvo.TextureCore, border: Tuple[float, float, float, float], cv4: Tuple[float, float,
                 float, float], ewa_rule: bool, dst: AnyArray, scale: float) -> None:
             core.remap_encoded(co.uv, co.dx, co.dy, filt, wrap, wrap, border, cv4, ewa_rule, dst, scale=scale)

@@ -761,6 +761,35 @@ def test_uint8_bilinear_in_place_equals_the_texture_path(rng, channels, srgb):
 
 
 
+@pytest.mark.parametrize("channels", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("srgb", [None, False])
+def test_uint8_bilinear_remap_in_place_equals_the_texture_path(rng, channels, srgb):
+    # uint8 bilinear remaps also sample the array where it lies; a ready Texture of the same
+    # bytes takes the texture path. Random maps in and around the image, NaN/inf holes,
+    # float32 and float64 maps, every border, out=.
+    shape = (29, 41) if channels == 0 else (29, 41, channels)
+    img = rng.integers(0, 256, shape, dtype=np.uint8)
+    use = (channels in (3, 4)) if srgb is None else False
+    tex = parvo.Texture(img, srgb=use, mipmaps=False)
+    mx = rng.uniform(-20, 60, (31, 37))
+    my = rng.uniform(-15, 45, (31, 37))
+    mx[3, 4], my[5, 6], mx[7, 8] = np.nan, np.inf, -np.inf
+    for dtype in (np.float32, np.float64):
+        for border in pw.BORDERS:
+            kw = dict(filter="bilinear", border=border, cval=77)
+            a = parvo.remap(img, mx.astype(dtype), my.astype(dtype), srgb=srgb, **kw)
+            b = parvo.remap(tex, mx.astype(dtype), my.astype(dtype), **kw)
+            assert a.dtype == np.uint8 and a.shape == b.shape == (31, 37) + shape[2:]
+            np.testing.assert_array_equal(a, b, err_msg=f"{border} {dtype}")
+            assert (a[3, 4] == 77).all() and (a[5, 6] == 77).all() and (a[7, 8] == 77).all()
+            out = np.full_like(a, 3)
+            assert parvo.remap(img, mx.astype(dtype), my.astype(dtype), srgb=srgb, out=out, **kw) is out
+            np.testing.assert_array_equal(out, a)
+    # Integer coordinates return the texels (the texel centres).
+    cc, rr = np.meshgrid(np.arange(41.0), np.arange(29.0))
+    np.testing.assert_array_equal(parvo.remap(img, cc, rr, filter="bilinear", srgb=srgb), img)
+
+
 def test_rho_max_compares_with_one_like_the_exact_maximum(rng):
     # remap decides whether to build a pyramid from rho_max > 1; the fast bounds must give
     # the exact answer, also where the longest derivative combines two components.

@@ -490,6 +490,61 @@ pub fn warp_bilinear_u8(
     warp_projective(&tex, p, WarpOutput::U8(out))
 }
 
+/// [`remap_encoded`] with the bilinear filter at level 0 for an 8-bit image
+/// given as its bytes (row-major, `channels` interleaved): where the CPU allows
+/// (AVX-512 with VBMI, 3 or 4 channels) sampled where it lies, as
+/// [`warp_bilinear_u8`] does, with the same results as the texture path
+/// (byte for byte); otherwise through a level-0 texture.
+#[allow(clippy::too_many_arguments)]
+pub fn remap_bilinear_u8(
+    data: &[u8],
+    width: u32,
+    height: u32,
+    channels: u32,
+    srgb: bool,
+    sampler: &Sampler,
+    uv: &[[f32; 2]],
+    cval: [f32; 4],
+    out: &mut [u8],
+) -> Result<Stats> {
+    if sampler.filter != Filter::Bilinear {
+        return Err(Error::arg("filter", format!("{} given; this remap is bilinear only", sampler.filter)));
+    }
+    let opts = crate::TextureOptions { srgb, mipmaps: false, ..Default::default() };
+    #[cfg(target_arch = "x86_64")]
+    if (channels == 3 || channels == 4) && crate::simd::direct_supported() {
+        crate::texture::check_shape(width, height, channels, data.len(), &opts.limits)?;
+        sampler.validate()?;
+        let c = channels as usize;
+        if out.len() != uv.len() * c {
+            return Err(Error::arg("out", format!("has {} values, need {} ({} samples)", out.len(), uv.len() * c, uv.len())));
+        }
+        if cval.iter().any(|x| !x.is_finite()) {
+            return Err(Error::arg("cval", "must be finite"));
+        }
+        let d = crate::simd::Direct {
+            data,
+            width,
+            height,
+            channels: c,
+            srgb,
+            wrap_u: sampler.wrap_u,
+            wrap_v: sampler.wrap_v,
+            border: sampler.border,
+            cval,
+        };
+        let fin: u64 = out
+            .par_chunks_mut(CHUNK * c)
+            .zip(uv.par_chunks(CHUNK))
+            // SAFETY: `direct_supported` checked the CPU; `check_shape` the buffer's length; the chunks pair up.
+            .map(|(o, u)| unsafe { crate::simd::remap_bilinear_direct(&d, u, o) })
+            .sum();
+        return Ok(Stats { samples: uv.len() as u64, texel_reads: 4 * fin, lerps: 3 * fin, weights: 0, probes: fin });
+    }
+    let tex = Texture::from_u8(data, width, height, channels, opts)?;
+    remap_encoded(&tex, sampler, uv, None, cval, false, WarpOutput::U8(out))
+}
+
 /// Sample given coordinates (a remap's) and encode the result into `out` in
 /// one parallel pass (no float image of the whole output). Samples whose uv
 /// is not finite get `cval` (linear). `derivatives`: the Jacobian per sample
@@ -822,6 +877,59 @@ mod tests {
         let mut bad = p;
         bad.map[0][0] = f64::NAN;
         assert!(warp_bilinear_u8(&data, 16, 16, 3, true, &bad, &mut o).is_err());
+    }
+
+    /// The in-place remap gives the texture path's bytes and stats: random
+    /// coordinates in and around the image (wraps do the work), NaN and
+    /// infinite ones (cval), exact texel centres, the last texel, and lengths
+    /// that leave a tail of 1..15 pixels.
+    #[test]
+    fn in_place_remap_equals_the_texture_path() {
+        let (w, h) = (37u32, 23u32);
+        let mut uv: Vec<[f32; 2]> = (0..613u32)
+            .map(|k| {
+                let r = |s: u32| ((k.wrapping_mul(2654435761).wrapping_add(s) >> 8) % 10_000) as f32 / 10_000.0;
+                [3.0 * r(1) - 1.0, 3.0 * r(7) - 1.0]
+            })
+            .collect();
+        uv[5] = [f32::NAN, 0.5];
+        uv[6] = [0.5, f32::INFINITY];
+        uv[7] = [(w as f32 - 0.5) / w as f32, (h as f32 - 0.5) / h as f32];
+        uv[8] = [0.5 / w as f32, 0.5 / h as f32];
+        let wraps =
+            [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge, Wrap::ClampToBorder, Wrap::MirrorClampToEdge];
+        for c in 1..=4u32 {
+            let data = noise((w * h * c) as usize, 3 + c);
+            for srgb in [true, false] {
+                let tex = Texture::from_u8(&data, w, h, c, TextureOptions { srgb, mipmaps: false, ..Default::default() })
+                    .unwrap();
+                for &wrap in &wraps {
+                    let mut s = Sampler::new(Filter::Bilinear, wrap);
+                    s.border = [0.2, 0.9, 0.4, 0.6];
+                    let cval = [0.7, 0.1, 0.3, 0.5];
+                    for n in [613usize, 600, 17, 1] {
+                        let k = n * c as usize;
+                        let (mut a, mut b) = (vec![1u8; k], vec![2u8; k]);
+                        let sa = remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[..n], cval, &mut a).unwrap();
+                        let sb = remap_encoded(&tex, &s, &uv[..n], None, cval, false, WarpOutput::U8(&mut b)).unwrap();
+                        assert_eq!(a, b, "{c} channels, srgb {srgb}, {wrap:?}, {n} samples");
+                        assert_eq!(sa, sb);
+                    }
+                    let mut o = vec![0u8; 2 * c as usize];
+                    remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[7..9], cval, &mut o).unwrap();
+                    let (l, f) = (((w * h - 1) * c) as usize, c as usize);
+                    assert_eq!((&o[..f], &o[f..]), (&data[l..l + f], &data[..f]), "texel centres return the texels");
+                }
+            }
+        }
+        let data = noise(16 * 16 * 3, 1);
+        let s = Sampler::new(Filter::Bilinear, Wrap::Repeat);
+        let mut o = vec![0u8; 4 * 3];
+        assert!(remap_bilinear_u8(&data[1..], 16, 16, 3, true, &s, &uv[..4], [0.0; 4], &mut o).is_err());
+        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &s, &uv[..3], [0.0; 4], &mut o).is_err());
+        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &s, &uv[..4], [f32::NAN; 4], &mut o).is_err());
+        let a = Sampler::new(Filter::Aniso, Wrap::Repeat);
+        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &a, &uv[..4], [0.0; 4], &mut o).is_err());
     }
 
     #[test]

@@ -481,6 +481,42 @@ fn warp_bilinear_u8<'py>(
     stats_dict(py, &st, None)
 }
 
+/// A bilinear remap of an 8-bit (H, W, C) image sampled where it lies, at the
+/// normalised coordinates `uv` (N, 2), encoded into `out` (N, C).
+#[pyfunction]
+#[pyo3(signature = (image, uv, wrap_u, wrap_v, border, cval, srgb, out))]
+#[allow(clippy::too_many_arguments)]
+fn remap_bilinear_u8<'py>(
+    py: Python<'py>,
+    image: PyReadonlyArray3<'py, u8>,
+    uv: PyReadonlyArray2<'py, f32>,
+    wrap_u: &str,
+    wrap_v: &str,
+    border: [f32; 4],
+    cval: [f32; 4],
+    srgb: bool,
+    out: Bound<'py, PyArray2<u8>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
+    let shape = image.shape();
+    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || shape[2] > 4 {
+        return Err(PyValueError::new_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
+    }
+    if uv.shape()[1] != 2 {
+        return Err(PyValueError::new_err(format!("uv: expected shape (N, 2), got {:?}", uv.shape())));
+    }
+    let (h, w, c) = (shape[0] as u32, shape[1] as u32, shape[2] as u32);
+    let data = image.as_slice().map_err(|_| PyValueError::new_err("image: must be C-contiguous"))?;
+    let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
+    let mut rw = out
+        .try_readwrite()
+        .map_err(|_| PyValueError::new_err("out: must be writeable and must not share memory with an input"))?;
+    let o = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
+    let st = guarded(py, || parvo_core::warp::remap_bilinear_u8(data, w, h, c, srgb, &sampler, uvs, cval, o))?
+        .map_err(core_err)?;
+    stats_dict(py, &st, None)
+}
+
 /// The built-in grazing-plane scene: (uv, duv_dx, duv_dy) as (H, W, 2) float32 and mask (H, W) bool.
 #[pyfunction]
 #[allow(clippy::type_complexity)]
@@ -561,6 +597,7 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(plane_scene, m)?)?;
     m.add_function(wrap_pyfunction!(warp_bilinear_u8, m)?)?;
+    m.add_function(wrap_pyfunction!(remap_bilinear_u8, m)?)?;
     m.add_function(wrap_pyfunction!(procedural_texture, m)?)?;
     m.add_function(wrap_pyfunction!(_bench_native, m)?)?;
     m.add("FILTERS", pyo3::types::PyTuple::new(m.py(), Filter::names())?)?;

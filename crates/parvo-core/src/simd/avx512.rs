@@ -988,16 +988,38 @@ pub(crate) unsafe fn warp_bilinear_direct(
     }
 }
 
+/// Output pixels `base .. base + out.len() / channels` of a remap whose
+/// normalised coordinates are `uv` (one pair per output pixel of the chunk):
+/// as [`warp_bilinear_direct`], with the source points given. Pixels whose uv
+/// is not finite get `cval`. Returns how many had a source point.
+///
+/// # Safety
+/// [`direct_supported`] must be true; `d.data` must hold width * height * channels
+/// bytes; `uv.len() * channels == out.len()`.
+#[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx2,fma")]
+pub(crate) unsafe fn remap_bilinear_direct(d: &Direct<'_>, uv: &[[f32; 2]], out: &mut [u8]) -> u64 {
+    match (d.srgb, d.channels == 4) {
+        (true, false) => direct_uv::<DEC_SRGB_VBMI, false>(d, uv, out),
+        (true, true) => direct_uv::<DEC_SRGB_VBMI, true>(d, uv, out),
+        (false, false) => direct_uv::<DEC_LINEAR, false>(d, uv, out),
+        (false, true) => direct_uv::<DEC_LINEAR, true>(d, uv, out),
+    }
+}
+
+/// What every 16 pixels of the direct warp share: the level-0 kernel state and the encoder's.
+struct DirectK {
+    k: K,
+    lv: Lv,
+    enc: &'static crate::srgb::Srgb8Encoder,
+    /// Which channels are encoded as unorm (all of a linear image, alpha of any).
+    unorm: [__mmask16; 4],
+    /// Byte e of 16 interleaved pixels comes from channel e % c, pixel e / c.
+    pick: __m512i,
+    cval: [f32; 4],
+}
+
 #[inline(always)]
-unsafe fn direct_k<const DEC: u8, const A: bool>(
-    d: &Direct<'_>,
-    n: &[[f64; 3]; 3],
-    side: f64,
-    cols: usize,
-    base: usize,
-    out: &mut [u8],
-) -> u64 {
-    use super::warp512::{encode16, row_abc, uv16};
+unsafe fn direct_setup<const DEC: u8, const A: bool>(d: &Direct<'_>) -> DirectK {
     let c = nch(A);
     debug_assert_eq!(d.channels, c);
     debug_assert_eq!(d.data.len(), d.width as usize * d.height as usize * c);
@@ -1020,15 +1042,72 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
     };
     let k = make_k::<DEC>(&plan);
     let lv = level(&k, _mm512_setzero_si512());
-    let enc = crate::srgb::srgb8_encoder();
-    // Which channels are encoded as unorm (all of a linear image, alpha of any).
-    let unorm: [__mmask16; 4] = [0, 1, 2, 3].map(|ch| if !d.srgb || ch == 3 { 0xffff } else { 0 });
-    // Byte e of 16 interleaved pixels comes from channel e % c, pixel e / c.
     let mut pick = [0u8; 64];
     for (e, p) in pick.iter_mut().enumerate() {
         *p = ((e % c) * 16 + e / c) as u8;
     }
-    let pick = _mm512_loadu_si512(pick.as_ptr() as *const _);
+    DirectK {
+        k,
+        lv,
+        enc: crate::srgb::srgb8_encoder(),
+        unorm: [0, 1, 2, 3].map(|ch| if !d.srgb || ch == 3 { 0xffff } else { 0 }),
+        pick: _mm512_loadu_si512(pick.as_ptr() as *const _),
+        cval: d.cval,
+    }
+}
+
+/// `m` (1..=16) pixels at normalised (u, v), those in `keep` with a source
+/// point: bilinear at level 0, encoded to 8 bits at `dst` (m * channels bytes).
+#[inline(always)]
+unsafe fn direct16<const DEC: u8, const A: bool>(
+    dk: &DirectK,
+    u: __m512,
+    v: __m512,
+    keep: __mmask16,
+    m: usize,
+    dst: *mut u8,
+) {
+    use super::warp512::encode16;
+    let c = nch(A);
+    let k = &dk.k;
+    // As `batch` at level 0: lanes without a source point read nothing.
+    let u = _mm512_maskz_mov_ps(keep, reduce(k.wu, u));
+    let v = _mm512_maskz_mov_ps(keep, reduce(k.wv, v));
+    // RGB images are read where they lie, 3 bytes per texel.
+    let mut px = if A {
+        recon::<true, DEC, A, false, false>(k, &dk.lv, u, v, keep)
+    } else {
+        recon::<true, DEC, A, false, true>(k, &dk.lv, u, v, keep)
+    };
+    let mut e = _mm512_setzero_si512();
+    for ch in 0..c {
+        let x = if k.scale[ch] == 1.0 { px[ch] } else { _mm512_mul_ps(px[ch], f!(k.scale[ch])) };
+        px[ch] = _mm512_mask_mov_ps(f!(dk.cval[ch]), keep, x);
+        let b = encode16(px[ch], dk.unorm[ch], dk.enc);
+        e = match ch {
+            0 => _mm512_castsi128_si512(b),
+            1 => _mm512_inserti32x4::<1>(e, b),
+            2 => _mm512_inserti32x4::<2>(e, b),
+            _ => _mm512_inserti32x4::<3>(e, b),
+        };
+    }
+    let bytes = _mm512_permutexvar_epi8(dk.pick, e);
+    let mask: u64 = if m * c == 64 { !0 } else { (1u64 << (m * c)) - 1 };
+    _mm512_mask_storeu_epi8(dst as *mut i8, mask, bytes);
+}
+
+#[inline(always)]
+unsafe fn direct_k<const DEC: u8, const A: bool>(
+    d: &Direct<'_>,
+    n: &[[f64; 3]; 3],
+    side: f64,
+    cols: usize,
+    base: usize,
+    out: &mut [u8],
+) -> u64 {
+    use super::warp512::{row_abc, uv16};
+    let c = nch(A);
+    let dk = direct_setup::<DEC, A>(d);
     let npx = out.len() / c;
     let mut fin = 0u64;
     let mut i = 0;
@@ -1041,34 +1120,43 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
             let m = (run - j).min(L);
             let (u, v, keep) = uv16(n, side, abc, (col + j) as f64);
             let keep = keep & if m == L { 0xffff } else { (1u16 << m) - 1 };
-            // As `batch` at level 0: lanes without a source point read nothing.
-            let u = _mm512_maskz_mov_ps(keep, reduce(k.wu, u));
-            let v = _mm512_maskz_mov_ps(keep, reduce(k.wv, v));
-            // RGB images are read where they lie, 3 bytes per texel.
-            let mut px = if A {
-                recon::<true, DEC, A, false, false>(&k, &lv, u, v, keep)
-            } else {
-                recon::<true, DEC, A, false, true>(&k, &lv, u, v, keep)
-            };
-            let mut e = _mm512_setzero_si512();
-            for ch in 0..c {
-                let x = if k.scale[ch] == 1.0 { px[ch] } else { _mm512_mul_ps(px[ch], f!(k.scale[ch])) };
-                px[ch] = _mm512_mask_mov_ps(f!(d.cval[ch]), keep, x);
-                let b = encode16(px[ch], unorm[ch], enc);
-                e = match ch {
-                    0 => _mm512_castsi128_si512(b),
-                    1 => _mm512_inserti32x4::<1>(e, b),
-                    2 => _mm512_inserti32x4::<2>(e, b),
-                    _ => _mm512_inserti32x4::<3>(e, b),
-                };
-            }
-            let bytes = _mm512_permutexvar_epi8(pick, e);
-            let mask: u64 = if m * c == 64 { !0 } else { (1u64 << (m * c)) - 1 };
-            _mm512_mask_storeu_epi8(out.as_mut_ptr().add((i + j) * c) as *mut i8, mask, bytes);
+            direct16::<DEC, A>(&dk, u, v, keep, m, out.as_mut_ptr().add((i + j) * c));
             fin += keep.count_ones() as u64;
             j += m;
         }
         i += run;
+    }
+    fin
+}
+
+#[inline(always)]
+unsafe fn direct_uv<const DEC: u8, const A: bool>(d: &Direct<'_>, uv: &[[f32; 2]], out: &mut [u8]) -> u64 {
+    let c = nch(A);
+    debug_assert_eq!(uv.len() * c, out.len());
+    let dk = direct_setup::<DEC, A>(d);
+    let inf = f!(f32::INFINITY);
+    let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    let odd = _mm512_add_epi32(even, i!(1));
+    let n = uv.len();
+    let mut fin = 0u64;
+    let mut i = 0;
+    while i < n {
+        let m = (n - i).min(L);
+        let lanes: __mmask16 = if m == L { 0xffff } else { (1u16 << m) - 1 };
+        // 2 m floats; the tail's loads are masked, so nothing past `uv` is read.
+        let f = uv.as_ptr().add(i) as *const f32;
+        let lo = (2 * m).min(16);
+        let a = _mm512_maskz_loadu_ps(((1u32 << lo) - 1) as u16, f);
+        let b = _mm512_maskz_loadu_ps(((1u32 << (2 * m - lo)) - 1) as u16, f.add(16));
+        let u = _mm512_permutex2var_ps(a, even, b);
+        let v = _mm512_permutex2var_ps(a, odd, b);
+        // As `batch`: a sample is read only where both coordinates are finite.
+        let keep = lanes
+            & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(u), inf)
+            & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(v), inf);
+        direct16::<DEC, A>(&dk, u, v, keep, m, out.as_mut_ptr().add(i * c));
+        fin += keep.count_ones() as u64;
+        i += m;
     }
     fin
 }

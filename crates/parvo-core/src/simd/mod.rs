@@ -38,7 +38,7 @@ pub(crate) mod pyramid;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod warp512;
 #[cfg(target_arch = "x86_64")]
-pub(crate) use avx512::{direct_supported, warp_bilinear_direct, Direct};
+pub(crate) use avx512::{direct_supported, remap_bilinear_direct, warp_bilinear_direct, Direct};
 
 /// Tests only: make the AVX-512 kernel decode sRGB by table gathers even
 /// where the CPU has VBMI, so that both of its sRGB paths are checked.
