@@ -159,6 +159,13 @@ def ground_truth(img, M, rows, cols, n, check_box, seed=1):
 
 # --- the rows --------------------------------------------------------------------------------
 
+def remap_maps(M, rows, cols):
+    """float32 map_x, map_y of the output -> input homography M (cv2.remap's convention)."""
+    r, c = np.mgrid[0:rows, 0:cols].astype(np.float64)
+    x, y, _ = project(M, c, r)
+    return x.astype(np.float32), y.astype(np.float32)
+
+
 def rows_for(img, H, rows, cols):
     """name -> (callable returning uint8 (rows, cols, 3), note)."""
     M = np.linalg.inv(H)
@@ -172,6 +179,10 @@ def rows_for(img, H, rows, cols):
             out[name] = (lambda flag=flag: cv2.warpPerspective(img, H, (cols, rows), flags=flag,
                                                                borderMode=cv2.BORDER_CONSTANT, borderValue=0),
                          "cv2.warpPerspective; INTER_AREA falls back to bilinear in warps (OpenCV #21060)")
+        maps = remap_maps(M, rows, cols)
+        out["cv2.remap INTER_LINEAR"] = (lambda: cv2.remap(img, *maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                                                           borderValue=0),
+                                         "the same warp as float32 maps (built outside the timing)")
     except ImportError as e:
         skipped["cv2"] = str(e)
     try:
@@ -236,6 +247,10 @@ def rows_for(img, H, rows, cols):
             out[f"parvo {f}"] = (lambda f=f: parvo.warp_perspective(img, H, (rows, cols), filter=f),
                                  "parvo.warp_perspective, sRGB decoded (srgb=None)")
     d = parvo.warp.DEFAULT_FILTER
+    maps = remap_maps(M, rows, cols)
+    for f in dict.fromkeys(("bilinear", d)):
+        out[f"parvo.remap {f}"] = (lambda f=f: parvo.remap(img, *maps, filter=f),
+                                   "the float32 maps of cv2.remap's row; Jacobian from the maps (timed)")
     for f in dict.fromkeys(("bilinear", d)):
         out[f"parvo {f} srgb=False"] = (lambda f=f: parvo.warp_perspective(img, H, (rows, cols), filter=f, srgb=False),
                                         "filters the stored sRGB values, as cv2 does")
@@ -430,6 +445,10 @@ def main(argv=None):
             if f"parvo {f}" in results:
                 targets[f"{f}_minified_gain_db"] = results[f"parvo {f}"]["psnr_minified_db"] - base["psnr_minified_db"]
                 targets[f"{f}_time_ratio"] = results[f"parvo {f}"]["median_s"] / base["median_s"]
+        rb = results.get("cv2.remap INTER_LINEAR")
+        for f in dict.fromkeys(("bilinear", d)):
+            if rb and f"parvo.remap {f}" in results:
+                targets[f"remap_{f}_time_ratio"] = results[f"parvo.remap {f}"]["median_s"] / rb["median_s"]
         for k, v in targets.items():
             if isinstance(v, float):
                 print(f"  {k}: {v:.2f}")
@@ -498,6 +517,10 @@ def write_md(path, doc):
               f"({t['bilinear_time_ratio_prebuilt_texture']:.1f}x with a prebuilt Texture; target <= 1.0x)"
               + (f"; {t['bilinear_srgb_false_time_ratio']:.1f}x with srgb=False (no sRGB decode/encode, as cv2)"
                  if "bilinear_srgb_false_time_ratio" in t else "")]
+        remap = [f"`{f}` {t[f'remap_{f}_time_ratio']:.1f}x" for f in ("bilinear", t["default_filter"])
+                 if f"remap_{f}_time_ratio" in t]
+        if remap:
+            L.append("- `parvo.remap` on the same warp as maps, against cv2.remap INTER_LINEAR's time: " + ", ".join(remap))
         for f in ("aniso", "ewa"):
             if f"{f}_minified_gain_db" in t:
                 L.append(f"- `{f}`: {t[f + '_minified_gain_db']:+.2f} dB over cv2 INTER_LINEAR in the minified region "
