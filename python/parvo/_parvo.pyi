@@ -115,16 +115,6 @@ class TextureCore:
     ) -> npt.NDArray[np.float32]: ...
 
 def cli_main(argv: list[str]) -> int: ...
-def remap_bilinear_u8(
-    image: npt.NDArray[np.uint8],
-    uv: npt.NDArray[np.float32],
-    wrap_u: str,
-    wrap_v: str,
-    border: Tuple[float, float, float, float],
-    cval: Tuple[float, float, float, float],
-    srgb: bool,
-    out: npt.NDArray[np.uint8],
-) -> Dict[str, float]: ...
 def plane_scene(
     width: int, height: int
 ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.bool_]]: ...
@@ -142,6 +132,30 @@ def warp_bilinear_u8(
     srgb: bool,
     out: npt.NDArray[np.uint8],
 ) -> Dict[str, float]: ...
+def remap_bilinear_u8(
+    image: npt.NDArray[np.uint8],
+    uv: npt.NDArray[np.float32],
+    wrap_u: str,
+    wrap_v: str,
+    border: Tuple[float, float, float, float],
+    cval: Tuple[float, float, float, float],
+    srgb: bool,
+    out: npt.NDArray[np.uint8],
+) -> Dict[str, float]: ...
+def map_jacobian(map_x: npt.NDArray[np.floating[Any]], map_y: npt.NDArray[np.floating[Any]]) -> npt.NDArray[Any]: ...
+def remap_coords(
+    map_x: npt.NDArray[np.floating[Any]],
+    map_y: npt.NDArray[np.floating[Any]],
+    width: int,
+    height: int,
+    derivatives: bool,
+) -> Tuple[
+    npt.NDArray[np.float32],
+    Optional[npt.NDArray[np.float32]],
+    Optional[npt.NDArray[np.float32]],
+    bool,
+    Optional[float],
+]: ...
 def _bench_native(
     texture: TextureCore,
     uv: npt.NDArray[np.float32],

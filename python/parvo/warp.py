@@ -337,6 +337,25 @@ def _maps(map_x: Any, map_y: Any) -> Tuple[AnyArray, AnyArray]:
 # Coordinates and Jacobians
 # ----------------------------------------------------------------------------------------------
 
+# The Jacobian from the maps and remap's coordinate pass in Rust
+# (crates/parvo-core/src/map_jacobian.rs, computed in f64); the numpy code below is
+# the reference they are tested against (tests set _USE_NATIVE_JACOBIAN = False).
+_HAS_NATIVE_JACOBIAN = hasattr(_parvo, "map_jacobian") and hasattr(_parvo, "remap_coords")
+_USE_NATIVE_JACOBIAN = True
+_NATIVE_MAP_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+def _native_maps(mx: AnyArray, my: AnyArray) -> Optional[Tuple[AnyArray, AnyArray]]:
+    """The maps as one C-contiguous float32 or float64 pair (the dtype numpy's path computes
+    in: no copy where they already are), or None where the native path does not apply."""
+    if not (_HAS_NATIVE and _USE_NATIVE and _HAS_NATIVE_JACOBIAN and _USE_NATIVE_JACOBIAN):
+        return None
+    dt = np.result_type(mx.dtype, my.dtype, np.float32)
+    if dt not in _NATIVE_MAP_DTYPES:  # float128: numpy's path keeps its precision
+        return None
+    return np.ascontiguousarray(mx, dtype=dt), np.ascontiguousarray(my, dtype=dt)
+
+
 def _axis_derivative(mx: AnyArray, my: AnyArray, axis: int) -> Tuple[AnyArray, AnyArray]:
     """d(map_x)/d(axis), d(map_y)/d(axis): central differences, second-order one-sided
     differences at the edges, next to non-finite values and across discontinuities."""
@@ -348,16 +367,18 @@ def _axis_derivative(mx: AnyArray, my: AnyArray, axis: int) -> Tuple[AnyArray, A
     # (m[i-1] - m[i-2], m[i] - m[i-1], m[i+1] - m[i], m[i+2] - m[i+1]) are p[i .. i+3].
     px = np.full((n + 3,) + a.shape[1:], np.nan, dt)
     py = np.full((n + 3,) + a.shape[1:], np.nan, dt)
-    np.subtract(a[1:], a[:-1], out=px[2:n + 1])
-    np.subtract(b[1:], b[:-1], out=py[2:n + 1])
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: NaN, a step that is no step
+        np.subtract(a[1:], a[:-1], out=px[2:n + 1])
+        np.subtract(b[1:], b[:-1], out=py[2:n + 1])
     bx, fx, by, fy = px[1:n + 1], px[2:n + 2], py[1:n + 1], py[2:n + 2]
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", over="ignore"):
         cx = fx + bx
         cx *= dt.type(0.5)
         cy = fy + by
         cy *= dt.type(0.5)
         # Smooth where the two steps differ by at most RATIO - 1 times the shorter one plus
-        # JUMP_PIXELS (L1 norms; NaN compares False, so edges and holes are not smooth).
+        # JUMP_PIXELS (L1 norms; NaN compares False, so edges and holes are not smooth; the
+        # bound is kept finite, so that two infinite steps are not smooth either).
         nb = np.abs(bx)
         nb += np.abs(by)
         nf = np.abs(fx)
@@ -365,6 +386,7 @@ def _axis_derivative(mx: AnyArray, my: AnyArray, axis: int) -> Tuple[AnyArray, A
         np.minimum(nb, nf, out=nb)
         nb *= dt.type(_JUMP_RATIO - 1.0)
         nb += dt.type(_JUMP_PIXELS)
+        np.minimum(nb, np.finfo(dt).max, out=nb)
         jump = np.abs(fx - bx)
         jump += np.abs(fy - by)
         rough = np.flatnonzero(~(jump <= nb))
@@ -379,9 +401,9 @@ def _axis_derivative(mx: AnyArray, my: AnyArray, axis: int) -> Tuple[AnyArray, A
         with np.errstate(invalid="ignore"):
             nbv, nfv = np.abs(sbx) + np.abs(sby), np.abs(sfx) + np.abs(sfy)
             nbb, nff = np.abs(sbbx) + np.abs(sbby), np.abs(sffx) + np.abs(sffy)
-            k = _JUMP_RATIO - 1.0
-            fwd2 = np.abs(sffx - sfx) + np.abs(sffy - sfy) <= k * np.fmin(nff, nfv) + _JUMP_PIXELS
-            bwd2 = np.abs(sbbx - sbx) + np.abs(sbby - sby) <= k * np.fmin(nbb, nbv) + _JUMP_PIXELS
+            k, big = _JUMP_RATIO - 1.0, np.finfo(np.float64).max
+            fwd2 = np.abs(sffx - sfx) + np.abs(sffy - sfy) <= np.minimum(k * np.fmin(nff, nfv) + _JUMP_PIXELS, big)
+            bwd2 = np.abs(sbbx - sbx) + np.abs(sbby - sby) <= np.minimum(k * np.fmin(nbb, nbv) + _JUMP_PIXELS, big)
             use_f = np.isnan(nbv) | (nfv <= nbv)
             out = []
             for f, ff, bk, bb in ((sfx, sffx, sbx, sbbx), (sfy, sffy, sby, sbby)):
@@ -423,11 +445,24 @@ def map_jacobian(map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike] = None) ->
     than 3 times the shorter step plus one pixel, in L1 norm over (x, y) (a
     seam of a wrapped panorama, a fold): the side with the shorter step is
     used, and its second step only where it is smooth as well. Where neither
-    side has a finite step the derivative is 0 (a point footprint).
+    side has a finite step the derivative is 0 (a point footprint); a component
+    that comes out non-finite (an infinite map value) is 0 as well.
+
+    float32 and float64 maps are differenced in Rust, in float64, in parallel
+    (crates/parvo-core/src/map_jacobian.rs); other float types in numpy.
     """
     mx, my = _maps(map_x, map_y)
     if mx.size == 0:
         raise ValueError(f"map_x: zero-size map {mx.shape}")
+    nat = _native_maps(mx, my)
+    if nat is not None:
+        j: AnyArray = _parvo.map_jacobian(nat[0], nat[1])
+        return j
+    return _map_jacobian_numpy(mx, my)
+
+
+def _map_jacobian_numpy(mx: AnyArray, my: AnyArray) -> AnyArray:
+    """map_jacobian's numpy reference (checked maps)."""
     xc, yc = _axis_derivative(mx, my, 1)
     xr, yr = _axis_derivative(mx, my, 0)
     j = np.empty(mx.shape + (2, 2), dtype=xc.dtype)
@@ -462,6 +497,24 @@ def _nonfinite_rows(uv: F32) -> Optional[npt.NDArray[np.bool_]]:
 
 
 def _remap_coords(mx: AnyArray, my: AnyArray, jacobian: Any, src: _Source, need_derivs: bool) -> _Coords:
+    if jacobian is None:
+        nat = _native_maps(mx, my)
+        if nat is not None:
+            return _remap_coords_native(nat[0], nat[1], src, need_derivs)
+    return _remap_coords_numpy(mx, my, jacobian, src, need_derivs)
+
+
+def _remap_coords_native(mx: AnyArray, my: AnyArray, src: _Source, need_derivs: bool) -> _Coords:
+    """uv, the derivatives from the maps, the pixels without a source point and rho_max in one
+    native pass (the same uv bits as numpy's; derivatives in float64, rounded once; rho_max
+    exact, where numpy's is exact only in how it compares with 1)."""
+    uv, dx, dy, any_invalid, rho = _parvo.remap_coords(mx, my, src.width, src.height, need_derivs)
+    # Blanked pixels have uv NaN in both components, the others finite ones.
+    invalid = np.isnan(uv[:, 0]) if any_invalid else None
+    return _Coords(uv, dx, dy, invalid, rho if _HAS_MIPMAPS_FLAG else None)
+
+
+def _remap_coords_numpy(mx: AnyArray, my: AnyArray, jacobian: Any, src: _Source, need_derivs: bool) -> _Coords:
     rows, cols = mx.shape
     n = rows * cols
     w, h = src.width, src.height

@@ -11,6 +11,7 @@ pub mod error;
 pub mod filter;
 pub mod footprint;
 pub mod lod;
+pub mod map_jacobian;
 pub mod mip;
 pub mod sample;
 pub mod sat;

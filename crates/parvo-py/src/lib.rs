@@ -591,6 +591,138 @@ fn _bench_native(
     r.map_err(core_err)
 }
 
+/// The two maps of a remap as one element type: both float32 or both float64
+/// (python/parvo/warp.py converts other dtypes and mixed pairs first).
+enum MapPair<'py> {
+    F32(PyReadonlyArray2<'py, f32>, PyReadonlyArray2<'py, f32>),
+    F64(PyReadonlyArray2<'py, f64>, PyReadonlyArray2<'py, f64>),
+}
+
+fn map_pair<'py>(map_x: &Bound<'py, PyAny>, map_y: &Bound<'py, PyAny>) -> PyResult<MapPair<'py>> {
+    use pyo3::exceptions::PyTypeError;
+    let pair = if let (Ok(a), Ok(b)) = (map_x.extract::<PyReadonlyArray2<f32>>(), map_y.extract::<PyReadonlyArray2<f32>>()) {
+        MapPair::F32(a, b)
+    } else if let (Ok(a), Ok(b)) = (map_x.extract::<PyReadonlyArray2<f64>>(), map_y.extract::<PyReadonlyArray2<f64>>()) {
+        MapPair::F64(a, b)
+    } else {
+        let ok = |m: &Bound<'py, PyAny>| {
+            m.extract::<PyReadonlyArray2<f32>>().is_ok() || m.extract::<PyReadonlyArray2<f64>>().is_ok()
+        };
+        let arg = if ok(map_x) { "map_y" } else { "map_x" };
+        return Err(PyTypeError::new_err(format!(
+            "{arg}: expected a 2-D float32 or float64 ndarray (map_x and map_y of one dtype)"
+        )));
+    };
+    let (sx, sy) = match &pair {
+        MapPair::F32(a, b) => (a.shape().to_vec(), b.shape().to_vec()),
+        MapPair::F64(a, b) => (a.shape().to_vec(), b.shape().to_vec()),
+    };
+    if sx != sy {
+        return Err(PyValueError::new_err(format!("map_x/map_y: shapes {sx:?} and {sy:?} must match")));
+    }
+    Ok(pair)
+}
+
+fn map_slices<'a, T: numpy::Element>(
+    a: &'a PyReadonlyArray2<'_, T>,
+    b: &'a PyReadonlyArray2<'_, T>,
+) -> PyResult<(&'a [T], &'a [T], usize, usize)> {
+    // as_slice also takes Fortran-ordered arrays, which would be read transposed.
+    let contig = |ok: bool, arg: &str| if ok { Ok(()) } else { Err(PyValueError::new_err(format!("{arg}: must be C-contiguous"))) };
+    contig(a.is_c_contiguous(), "map_x")?;
+    contig(b.is_c_contiguous(), "map_y")?;
+    let x = a.as_slice().map_err(|_| PyValueError::new_err("map_x: must be C-contiguous"))?;
+    let y = b.as_slice().map_err(|_| PyValueError::new_err("map_y: must be C-contiguous"))?;
+    Ok((x, y, a.shape()[0], a.shape()[1]))
+}
+
+fn jacobian_of<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
+    py: Python<'py>,
+    a: &PyReadonlyArray2<'py, T>,
+    b: &PyReadonlyArray2<'py, T>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (x, y, rows, cols) = map_slices(a, b)?;
+    if rows == 0 || cols == 0 {
+        return Err(PyValueError::new_err(format!("map_x: zero-size map ({rows}, {cols})")));
+    }
+    let arr = unsafe { numpy::PyArray4::<T>::new(py, [rows, cols, 2, 2], false) };
+    {
+        let mut rw = arr.readwrite();
+        let out = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
+        guarded(py, || parvo_core::map_jacobian::map_jacobian(x, y, rows, cols, out))?.map_err(core_err)?;
+    }
+    Ok(arr.into_any())
+}
+
+/// The Jacobian (rows, cols, 2, 2) of a remap's output-to-source map, estimated
+/// from the maps (float32 or float64, both the same; the result has their dtype):
+/// `J[..., i, j]` = d(source_i)/d(output_j), source = (x, y), output = (col, row).
+#[pyfunction]
+fn map_jacobian<'py>(py: Python<'py>, map_x: &Bound<'py, PyAny>, map_y: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    match map_pair(map_x, map_y)? {
+        MapPair::F32(a, b) => jacobian_of(py, &a, &b),
+        MapPair::F64(a, b) => jacobian_of(py, &a, &b),
+    }
+}
+
+type RemapCoordsOut<'py> =
+    (Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Option<Bound<'py, PyArray2<f32>>>, bool, Option<f64>);
+
+/// `parvo.remap`'s coordinates for a `width` x `height` image in one pass: (uv,
+/// duv_dx, duv_dy, any_invalid, rho_max), uv and the derivatives (N, 2) float32
+/// (the derivatives and rho_max None without `derivatives`); pixels with
+/// non-finite uv get uv NaN and zero derivatives.
+#[pyfunction]
+#[pyo3(signature = (map_x, map_y, width, height, derivatives))]
+fn remap_coords<'py>(
+    py: Python<'py>,
+    map_x: &Bound<'py, PyAny>,
+    map_y: &Bound<'py, PyAny>,
+    width: u32,
+    height: u32,
+    derivatives: bool,
+) -> PyResult<RemapCoordsOut<'py>> {
+    fn run<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
+        py: Python<'py>,
+        a: &PyReadonlyArray2<'py, T>,
+        b: &PyReadonlyArray2<'py, T>,
+        width: u32,
+        height: u32,
+        derivatives: bool,
+    ) -> PyResult<RemapCoordsOut<'py>> {
+        let (x, y, rows, cols) = map_slices(a, b)?;
+        let n = rows * cols;
+        let new = || unsafe { PyArray2::<f32>::new(py, [n, 2], false) };
+        let uv = new();
+        let d = if derivatives { Some((new(), new())) } else { None };
+        let res = {
+            let mut ruv = uv.readwrite();
+            let puv = ruv.as_slice_mut().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?;
+            let puv = puv.as_chunks_mut::<2>().0;
+            let mut rd = d.as_ref().map(|(p, q)| (p.readwrite(), q.readwrite()));
+            let pd = match rd.as_mut() {
+                Some((p, q)) => {
+                    let p = p.as_slice_mut().map_err(|_| PyValueError::new_err("dx: must be C-contiguous"))?;
+                    let q = q.as_slice_mut().map_err(|_| PyValueError::new_err("dy: must be C-contiguous"))?;
+                    Some((p.as_chunks_mut::<2>().0, q.as_chunks_mut::<2>().0))
+                }
+                None => None,
+            };
+            guarded(py, || parvo_core::map_jacobian::remap_coords(x, y, rows, cols, width, height, puv, pd))?
+                .map_err(core_err)?
+        };
+        let (dx, dy) = match d {
+            Some((p, q)) => (Some(p), Some(q)),
+            None => (None, None),
+        };
+        Ok((uv, dx, dy, res.any_invalid, res.rho_max))
+    }
+    match map_pair(map_x, map_y)? {
+        MapPair::F32(a, b) => run(py, &a, &b, width, height, derivatives),
+        MapPair::F64(a, b) => run(py, &a, &b, width, height, derivatives),
+    }
+}
+
 #[pymodule]
 fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TextureCore>()?;
@@ -598,6 +730,8 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plane_scene, m)?)?;
     m.add_function(wrap_pyfunction!(warp_bilinear_u8, m)?)?;
     m.add_function(wrap_pyfunction!(remap_bilinear_u8, m)?)?;
+    m.add_function(wrap_pyfunction!(map_jacobian, m)?)?;
+    m.add_function(wrap_pyfunction!(remap_coords, m)?)?;
     m.add_function(wrap_pyfunction!(procedural_texture, m)?)?;
     m.add_function(wrap_pyfunction!(_bench_native, m)?)?;
     m.add("FILTERS", pyo3::types::PyTuple::new(m.py(), Filter::names())?)?;
