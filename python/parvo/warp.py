@@ -1056,10 +1056,15 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     otherwise). Source coordinates become normalised texture coordinates
     u = (x + 0.5) / W, v = (y + 0.5) / H, and the Jacobian the sampler's
     derivatives duv_dx = (dx/dcol / W, dy/dcol / H), duv_dy = (dx/drow / W,
-    dy/drow / H). Sampling and the conversion to the output dtype run in
-    Rust in one parallel pass; :func:`warp_perspective` and
-    :func:`warp_affine` also compute every pixel's source point and
-    Jacobian there (crates/parvo-core/src/warp.rs).
+    dy/drow / H). The coordinates and the Jacobian from the maps are
+    computed in Rust in float64 (crates/parvo-core/src/map_jacobian.rs;
+    float32 and float64 maps), and sampling and the conversion to the output
+    dtype run there in one parallel pass; :func:`warp_perspective` and
+    :func:`warp_affine` compute every pixel's source point and analytic
+    Jacobian there too (crates/parvo-core/src/warp.rs). A ``"bilinear"``
+    remap of a uint8 array into uint8 builds no texture where the CPU has
+    AVX-512 with VBMI: the array is sampled where it lies, byte for byte as
+    the texture path would.
 
     Examples
     --------
