@@ -879,12 +879,11 @@ def _run_native(src: _Source, rows: int, cols: int, filter: str, border_lin: npt
     return result
 
 
-def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
-                     border_lin: npt.NDArray[np.float64], mlist: List[List[float]], side: float,
-                     out: Optional[AnyArray]) -> Optional[AnyArray]:
-    """The bilinear warp of a uint8 array into uint8 in one native pass that samples the array where
-    it lies (no texture, no copy); None where that does not apply (another filter or dtype, a
-    ready Texture, more than 4 channels, a float ``out``)."""
+def _direct_u8(src: _Source, rows: int, cols: int, filter: str, out: Optional[AnyArray],
+               run: Callable[[AnyArray, AnyArray], object]) -> Optional[AnyArray]:
+    """A bilinear warp of a uint8 array into uint8 in one native pass that samples the array where
+    it lies (no texture, no copy): ``run(img (H, W, C), dst (rows * cols, C))``. None where that
+    does not apply (another filter or dtype, a ready Texture, more than 4 channels, a float ``out``)."""
     if filter != "bilinear" or src.array is None or src.dtype != np.uint8 or src.channels > 4:
         return None
     if out is not None and not (out.dtype == np.uint8 and out.flags.c_contiguous):
@@ -892,28 +891,25 @@ def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
     c = src.channels
     shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, c)
     result = out if out is not None else np.empty(shape, np.uint8)
-    img = np.ascontiguousarray(src.array).reshape(src.height, src.width, c)
-    lin = _pad4(border_lin)
-    _parvo.warp_bilinear_u8(img, mlist, rows, cols, side, wrap, wrap, lin, lin, src.srgb,
-                            result.reshape(rows * cols, c))
+    run(np.ascontiguousarray(src.array).reshape(src.height, src.width, c), result.reshape(rows * cols, c))
     return result
+
+
+def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
+                     border_lin: npt.NDArray[np.float64], mlist: List[List[float]], side: float,
+                     out: Optional[AnyArray]) -> Optional[AnyArray]:
+    """:func:`_direct_u8` for the projective map ``mlist`` (output pixel -> source pixel)."""
+    lin = _pad4(border_lin)
+    return _direct_u8(src, rows, cols, filter, out, lambda img, dst: _parvo.warp_bilinear_u8(
+        img, mlist, rows, cols, side, wrap, wrap, lin, lin, src.srgb, dst))
 
 
 def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str,
                   border_lin: npt.NDArray[np.float64], uv: F32, out: Optional[AnyArray]) -> Optional[AnyArray]:
-    """:func:`_direct_bilinear` for a remap: the uint8 array sampled where it lies at the given
-    coordinates (uv NaN where a pixel has no source point); None where that does not apply."""
-    if filter != "bilinear" or src.array is None or src.dtype != np.uint8 or src.channels > 4:
-        return None
-    if out is not None and not (out.dtype == np.uint8 and out.flags.c_contiguous):
-        return None
-    c = src.channels
-    shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, c)
-    result = out if out is not None else np.empty(shape, np.uint8)
-    img = np.ascontiguousarray(src.array).reshape(src.height, src.width, c)
+    """:func:`_direct_u8` at the given coordinates (uv NaN where a pixel has no source point)."""
     lin = _pad4(border_lin)
-    _parvo.remap_bilinear_u8(img, uv, wrap, wrap, lin, lin, src.srgb, result.reshape(rows * cols, c))
-    return result
+    return _direct_u8(src, rows, cols, filter, out, lambda img, dst: _parvo.remap_bilinear_u8(
+        img, uv, wrap, wrap, lin, lin, src.srgb, dst))
 
 
 def _block_view(co: _Coords, cols: int) -> Callable[[int, int], _Coords]:

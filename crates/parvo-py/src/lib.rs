@@ -444,6 +444,20 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
     guarded(py, move || parvo_cli::run(argv))
 }
 
+/// An (H, W, C) uint8 image for the in-place warps: its bytes, width, height, channels (1 to 4).
+fn u8_image<'a>(image: &'a PyReadonlyArray3<'_, u8>) -> PyResult<(&'a [u8], u32, u32, u32)> {
+    let shape = image.shape();
+    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || shape[2] > 4 {
+        return Err(PyValueError::new_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
+    }
+    // as_slice also takes a Fortran-ordered array, which would be read transposed.
+    if !image.is_c_contiguous() {
+        return Err(PyValueError::new_err("image: must be C-contiguous"));
+    }
+    let data = image.as_slice().map_err(|_| PyValueError::new_err("image: must be C-contiguous"))?;
+    Ok((data, shape[1] as u32, shape[0] as u32, shape[2] as u32))
+}
+
 /// A bilinear projective warp of an (H, W, C) uint8 image into `out`, (rows *
 /// cols, C) uint8, sampled where the image lies (no texture is built on CPUs
 /// with AVX-512; elsewhere a level-0 texture). Returns the stats dict.
@@ -467,12 +481,7 @@ fn warp_bilinear_u8<'py>(
     use parvo_core::warp::WarpParams;
     let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
     let p = WarpParams { map, rows, cols, sampler, derivatives: false, side, cval, ewa_magnify_bilinear: false };
-    let shape = image.shape();
-    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || shape[2] > 4 {
-        return Err(PyValueError::new_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
-    }
-    let (h, w, c) = (shape[0] as u32, shape[1] as u32, shape[2] as u32);
-    let data = image.as_slice().map_err(|_| PyValueError::new_err("image: must be C-contiguous"))?;
+    let (data, w, h, c) = u8_image(&image)?;
     let mut rw = out
         .try_readwrite()
         .map_err(|_| PyValueError::new_err("out: must be writeable and must not share memory with an input"))?;
@@ -498,15 +507,10 @@ fn remap_bilinear_u8<'py>(
     out: Bound<'py, PyArray2<u8>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
-    let shape = image.shape();
-    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || shape[2] > 4 {
-        return Err(PyValueError::new_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
+    let (data, w, h, c) = u8_image(&image)?;
+    if uv.shape()[1] != 2 || !uv.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!("uv: expected a C-contiguous (N, 2) array, got {:?}", uv.shape())));
     }
-    if uv.shape()[1] != 2 {
-        return Err(PyValueError::new_err(format!("uv: expected shape (N, 2), got {:?}", uv.shape())));
-    }
-    let (h, w, c) = (shape[0] as u32, shape[1] as u32, shape[2] as u32);
-    let data = image.as_slice().map_err(|_| PyValueError::new_err("image: must be C-contiguous"))?;
     let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
     let mut rw = out
         .try_readwrite()
