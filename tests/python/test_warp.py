@@ -735,6 +735,18 @@ def test_native_ewa_identity_is_exact(rng):
     np.testing.assert_allclose(parvo.warp_perspective(f, np.eye(3), None, filter="ewa"), f, atol=1e-6)
 
 
+def _same_as_texture_path(a, b, channels, msg):
+    """The in-place result against a ready Texture's: byte for byte where both run the same SIMD
+    kernel (RGB, RGBA; 2 channels take the texture path in both); a grey texture is sampled by
+    the scalar reference, which agrees with the kernels to a few ulp, so within 1 code there and
+    on at most 1 % of the values."""
+    if channels not in (0, 1):
+        np.testing.assert_array_equal(a, b, err_msg=msg)
+        return
+    d = np.abs(a.astype(np.int16) - b.astype(np.int16))
+    assert d.max() <= 1 and np.count_nonzero(d) <= 0.01 * d.size, (msg, int(d.max()), np.count_nonzero(d))
+
+
 @pytest.mark.parametrize("channels", [0, 1, 2, 3, 4])
 @pytest.mark.parametrize("srgb", [None, False])
 def test_uint8_bilinear_in_place_equals_the_texture_path(rng, channels, srgb):
@@ -752,7 +764,7 @@ def test_uint8_bilinear_in_place_equals_the_texture_path(rng, channels, srgb):
         a = parvo.warp_perspective(img, H, (33, 47), srgb=srgb, **kw)
         b = parvo.warp_perspective(tex, H, (33, 47), **kw)
         assert a.dtype == np.uint8 and a.shape == b.shape
-        np.testing.assert_array_equal(a, b, err_msg=border)
+        _same_as_texture_path(a, b, channels, border)
         out = np.full_like(a, 3)
         assert parvo.warp_perspective(img, H, (33, 47), srgb=srgb, out=out, **kw) is out
         np.testing.assert_array_equal(out, a)
@@ -780,7 +792,7 @@ def test_uint8_bilinear_remap_in_place_equals_the_texture_path(rng, channels, sr
             a = parvo.remap(img, mx.astype(dtype), my.astype(dtype), srgb=srgb, **kw)
             b = parvo.remap(tex, mx.astype(dtype), my.astype(dtype), **kw)
             assert a.dtype == np.uint8 and a.shape == b.shape == (31, 37) + shape[2:]
-            np.testing.assert_array_equal(a, b, err_msg=f"{border} {dtype}")
+            _same_as_texture_path(a, b, channels, f"{border} {dtype}")
             assert (a[3, 4] == 77).all() and (a[5, 6] == 77).all() and (a[7, 8] == 77).all()
             out = np.full_like(a, 3)
             assert parvo.remap(img, mx.astype(dtype), my.astype(dtype), srgb=srgb, out=out, **kw) is out

@@ -459,7 +459,7 @@ pub fn warp_bilinear_u8(
     }
     let opts = crate::TextureOptions { srgb, mipmaps: false, ..Default::default() };
     #[cfg(target_arch = "x86_64")]
-    if (channels == 3 || channels == 4) && crate::simd::direct_supported() {
+    if direct_channels(channels, data.len()) && crate::simd::direct_supported() {
         crate::texture::check_shape(width, height, channels, data.len(), &opts.limits)?;
         check_params(p, channels, out.len())?;
         p.sampler.validate()?;
@@ -490,9 +490,16 @@ pub fn warp_bilinear_u8(
     warp_projective(&tex, p, WarpOutput::U8(out))
 }
 
+/// Whether the in-place kernels take this image: RGB, RGBA, or grey of at
+/// least 4 bytes (a grey texel is read as the low byte of a 32-bit word).
+#[cfg(target_arch = "x86_64")]
+fn direct_channels(channels: u32, len: usize) -> bool {
+    channels == 3 || channels == 4 || (channels == 1 && len >= 4)
+}
+
 /// [`remap_encoded`] with the bilinear filter at level 0 for an 8-bit image
 /// given as its bytes (row-major, `channels` interleaved): where the CPU allows
-/// (AVX-512 with VBMI, 3 or 4 channels) sampled where it lies, as
+/// (AVX-512 with VBMI; 1, 3 or 4 channels) sampled where it lies, as
 /// [`warp_bilinear_u8`] does, with the same results as the texture path
 /// (byte for byte); otherwise through a level-0 texture.
 #[allow(clippy::too_many_arguments)]
@@ -512,7 +519,7 @@ pub fn remap_bilinear_u8(
     }
     let opts = crate::TextureOptions { srgb, mipmaps: false, ..Default::default() };
     #[cfg(target_arch = "x86_64")]
-    if (channels == 3 || channels == 4) && crate::simd::direct_supported() {
+    if direct_channels(channels, data.len()) && crate::simd::direct_supported() {
         crate::texture::check_shape(width, height, channels, data.len(), &opts.limits)?;
         sampler.validate()?;
         let c = channels as usize;
@@ -824,6 +831,22 @@ mod tests {
     /// the same bytes, `warp_projective`) byte for byte: every wrap, 1 to 4
     /// channels, sRGB and linear, a map whose horizon crosses the frame, maps that
     /// read the last texel of the image, and a frame whose rows end mid-vector.
+    /// The in-place result `a` against the texture path's `b`: byte for byte
+    /// where the texture path runs the same SIMD kernel (RGB, RGBA, and 2
+    /// channels, which take the texture path in both); a grey texture runs the
+    /// scalar reference, which agrees with the kernels to a few ulp (module docs
+    /// of `simd`), so within 1 code there and on at most 1 % of the pixels.
+    fn same_as_texture_path(a: &[u8], b: &[u8], c: u32, what: &str) {
+        if c != 1 {
+            assert_eq!(a, b, "{c} channels, {what}");
+            return;
+        }
+        assert_eq!(a.len(), b.len());
+        let off: Vec<usize> = (0..a.len()).filter(|&i| a[i] != b[i]).collect();
+        assert!(off.iter().all(|&i| a[i].abs_diff(b[i]) <= 1), "grey, {what}: a difference above 1 code");
+        assert!(off.len() * 100 <= a.len(), "grey, {what}: {} of {} codes differ", off.len(), a.len());
+    }
+
     #[test]
     fn in_place_bilinear_equals_the_texture_path() {
         #[cfg(target_arch = "x86_64")]
@@ -858,7 +881,7 @@ mod tests {
                         let (mut a, mut b) = (vec![1u8; n], vec![2u8; n]);
                         let sa = warp_bilinear_u8(&data, w, h, c, srgb, &p, &mut a).unwrap();
                         let sb = warp_projective(&tex, &p, WarpOutput::U8(&mut b)).unwrap();
-                        assert_eq!(a, b, "{c} channels, srgb {srgb}, map {mi}, {wrap:?}");
+                        same_as_texture_path(&a, &b, c, &format!("srgb {srgb}, map {mi}, {wrap:?}"));
                         assert_eq!(sa, sb);
                         if mi == 1 {
                             assert_eq!(a, data, "identity");
@@ -877,6 +900,62 @@ mod tests {
         let mut bad = p;
         bad.map[0][0] = f64::NAN;
         assert!(warp_bilinear_u8(&data, 16, 16, 3, true, &bad, &mut o).is_err());
+    }
+
+    /// The in-place kernels read nothing past the image: an image that ends
+    /// exactly where a page the process may not read begins is warped with
+    /// every texel read (identity, and a remap that reads the last texels in
+    /// every lane position); a read past its end would fault.
+    #[cfg(all(target_os = "linux", target_arch = "x86_64"))]
+    #[test]
+    fn in_place_reads_stay_inside_the_image() {
+        if !crate::simd::direct_supported() {
+            return;
+        }
+        const PAGE: usize = 4096;
+        for c in [1u32, 3, 4] {
+            let (w, h) = (37u32, 23u32);
+            let n = (w * h * c) as usize;
+            let data = noise(n, 90 + c);
+            // SAFETY: a private anonymous mapping of two pages; the second is made
+            // unreadable, the image is copied to end at its start, and the mapping is
+            // unmapped before the slices into it go out of use.
+            unsafe {
+                let base = libc::mmap(
+                    std::ptr::null_mut(),
+                    2 * PAGE,
+                    libc::PROT_READ | libc::PROT_WRITE,
+                    libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                    -1,
+                    0,
+                ) as *mut u8;
+                assert!(base as isize != -1 && n <= PAGE);
+                assert_eq!(libc::mprotect(base.add(PAGE) as *mut libc::c_void, PAGE, libc::PROT_NONE), 0);
+                let img = std::slice::from_raw_parts_mut(base.add(PAGE - n), n);
+                img.copy_from_slice(&data);
+                for srgb in [false, true] {
+                    let mut p = params(Filter::Bilinear, h, w, [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+                    p.sampler = Sampler::new(Filter::Bilinear, Wrap::ClampToEdge);
+                    let mut o = vec![0u8; n];
+                    warp_bilinear_u8(img, w, h, c, srgb, &p, &mut o).unwrap();
+                    assert_eq!(o, data, "identity, {c} channels");
+                    // The last 16 texels in every lane position, exactly at their centres.
+                    let uv: Vec<[f32; 2]> = (0..64u32)
+                        .map(|k| {
+                            let t = w * h - 1 - (k % 16);
+                            [((t % w) as f32 + 0.5) / w as f32, ((t / w) as f32 + 0.5) / h as f32]
+                        })
+                        .collect();
+                    let mut o = vec![0u8; 64 * c as usize];
+                    remap_bilinear_u8(img, w, h, c, srgb, &p.sampler, &uv, [0.0; 4], &mut o).unwrap();
+                    for (k, px) in o.chunks_exact(c as usize).enumerate() {
+                        let t = (w * h - 1 - (k as u32 % 16)) as usize * c as usize;
+                        assert_eq!(px, &data[t..t + c as usize], "texel {t}, {c} channels");
+                    }
+                }
+                assert_eq!(libc::munmap(base as *mut libc::c_void, 2 * PAGE), 0);
+            }
+        }
     }
 
     /// The in-place remap gives the texture path's bytes and stats: random
@@ -912,7 +991,7 @@ mod tests {
                         let (mut a, mut b) = (vec![1u8; k], vec![2u8; k]);
                         let sa = remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[..n], cval, &mut a).unwrap();
                         let sb = remap_encoded(&tex, &s, &uv[..n], None, cval, false, WarpOutput::U8(&mut b)).unwrap();
-                        assert_eq!(a, b, "{c} channels, srgb {srgb}, {wrap:?}, {n} samples");
+                        same_as_texture_path(&a, &b, c, &format!("srgb {srgb}, {wrap:?}, {n} samples"));
                         assert_eq!(sa, sb);
                     }
                     let mut o = vec![0u8; 2 * c as usize];

@@ -554,10 +554,10 @@ unsafe fn wrap<const RP: bool>(mode: Wrap, pow2: bool, i: __m512i, n: __m512i) -
 }
 
 /// The texels at wrapped column `i` of the row starting at texel `row` (row
-/// `j`, negative for the border). `B3`: the texels are 3 bytes each where they
-/// lie (the direct warp's RGB image), not 32-bit words.
+/// `j`, negative for the border). `BPT`: bytes per texel where they lie: 4 (a
+/// texture's 32-bit words), 3 (the direct warp's RGB image) or 1 (its grey one).
 #[inline(always)]
-unsafe fn texel<const DEC: u8, const A: bool, const B3: bool>(
+unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
     k: &K,
     row: __m512i,
     i: __m512i,
@@ -567,14 +567,21 @@ unsafe fn texel<const DEC: u8, const A: bool, const B3: bool>(
     let idx = _mm512_add_epi32(row, i);
     let zero = _mm512_setzero_si512();
     let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
-    let t = if B3 {
-        // An unaligned word at 3 idx (its spare byte ignored); the last texel of
-        // the image from a byte lower, shifted, so no read leaves the buffer.
+    let t = if BPT == 3 {
+        // An unaligned word at 3 idx (its spare byte ignored); the last texel of the
+        // image from a byte lower, shifted, so no read leaves the buffer.
         let end = _mm512_cmpeq_epi32_mask(idx, k.last);
         let off = _mm512_add_epi32(idx, _mm512_add_epi32(idx, idx));
         let off = _mm512_mask_sub_epi32(off, end, off, i!(1));
         let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
         _mm512_mask_srli_epi32::<8>(t, end, t)
+    } else if BPT == 1 {
+        // An unaligned word at idx (its upper bytes ignored); the last three texels
+        // from the image's last word (at `k.last`), shifted, so no read leaves the buffer.
+        let off = _mm512_min_epi32(idx, k.last);
+        let sh = _mm512_slli_epi32::<3>(_mm512_sub_epi32(idx, off));
+        let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
+        _mm512_srlv_epi32(t, sh)
     } else {
         _mm512_mask_i32gather_epi32::<4>(zero, active & !b, idx, k.data)
     };
@@ -629,7 +636,7 @@ unsafe fn lerp4<const A: bool>(t: __m512, a: [__m512; 4], b: [__m512; 4]) -> [__
 }
 
 #[inline(always)]
-unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const B3: bool>(
+unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     k: &K,
     lv: &Lv,
     u: __m512,
@@ -649,10 +656,10 @@ unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, c
         let j1w = wrap::<RP>(k.wv, k.pow2, _mm512_add_epi32(j0, one), lv.h);
         let r0 = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(j0w, lv.w));
         let r1 = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(j1w, lv.w));
-        let c00 = texel::<DEC, A, B3>(k, r0, i0w, j0w, active);
-        let c10 = texel::<DEC, A, B3>(k, r0, i1w, j0w, active);
-        let c01 = texel::<DEC, A, B3>(k, r1, i0w, j1w, active);
-        let c11 = texel::<DEC, A, B3>(k, r1, i1w, j1w, active);
+        let c00 = texel::<DEC, A, BPT>(k, r0, i0w, j0w, active);
+        let c10 = texel::<DEC, A, BPT>(k, r0, i1w, j0w, active);
+        let c01 = texel::<DEC, A, BPT>(k, r1, i0w, j1w, active);
+        let c11 = texel::<DEC, A, BPT>(k, r1, i1w, j1w, active);
         let r0 = lerp4::<A>(s, c00, c10);
         let r1 = lerp4::<A>(s, c01, c11);
         lerp4::<A>(t, r0, r1)
@@ -661,7 +668,7 @@ unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, c
         let j = _mm512_cvttps_epi32(floor(_mm512_mul_ps(v, lv.hf)));
         let (iw, jw) = (wrap::<RP>(k.wu, k.pow2, i, lv.w), wrap::<RP>(k.wv, k.pow2, j, lv.h));
         let row = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(jw, lv.w));
-        texel::<DEC, A, B3>(k, row, iw, jw, active)
+        texel::<DEC, A, BPT>(k, row, iw, jw, active)
     }
 }
 
@@ -686,13 +693,13 @@ unsafe fn batch<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
     let two = two & fin;
     cnt.l1 += fin.count_ones() as u64;
     cnt.l2 += two.count_ones() as u64;
-    let mut px = recon::<BIL, DEC, A, RP, false>(k, la, u, v, fin);
+    let mut px = recon::<BIL, DEC, A, RP, 4>(k, la, u, v, fin);
     if two != 0 {
         let lb2 = match db {
             Some(d) => level(k, d),
             None => *lb,
         };
-        let pb = recon::<BIL, DEC, A, RP, false>(k, &lb2, u, v, two);
+        let pb = recon::<BIL, DEC, A, RP, 4>(k, &lb2, u, v, two);
         let bl = lerp4::<A>(frac, px, pb);
         for c in 0..nch(A) {
             px[c] = _mm512_mask_mov_ps(px[c], two, bl[c]);
@@ -895,10 +902,10 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
         let vv = _mm512_mask_add_ps(v0, !single, v0, _mm512_mul_ps(t, majv));
         let uu = _mm512_maskz_mov_ps(active, reduce(wu, uu));
         let vv = _mm512_maskz_mov_ps(active, reduce(wv, vv));
-        let mut px = recon::<true, DEC, A, RP, false>(k, &la, uu, vv, active);
+        let mut px = recon::<true, DEC, A, RP, 4>(k, &la, uu, vv, active);
         let t2 = active & two;
         if t2 != 0 {
-            let pb = recon::<true, DEC, A, RP, false>(k, &lb, uu, vv, t2);
+            let pb = recon::<true, DEC, A, RP, 4>(k, &lb, uu, vv, t2);
             let bl = lerp4::<A>(frac, px, pb);
             for c in 0..nch(A) {
                 px[c] = _mm512_mask_mov_ps(px[c], t2, bl[c]);
@@ -942,7 +949,7 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
 /// An 8-bit image sampled where it lies (the caller's buffer: no copy, no
 /// pyramid) for a bilinear projective warp encoded to 8 bits in the same pass.
 pub(crate) struct Direct<'a> {
-    /// Row-major, `channels` (3 or 4) bytes per texel.
+    /// Row-major, `channels` (1, 3 or 4) bytes per texel; at least 4 bytes for grey.
     pub data: &'a [u8],
     pub width: u32,
     pub height: u32,
@@ -980,11 +987,13 @@ pub(crate) unsafe fn warp_bilinear_direct(
     base: usize,
     out: &mut [u8],
 ) -> u64 {
-    match (d.srgb, d.channels == 4) {
-        (true, false) => direct_k::<DEC_SRGB_VBMI, false>(d, n, side, cols, base, out),
-        (true, true) => direct_k::<DEC_SRGB_VBMI, true>(d, n, side, cols, base, out),
-        (false, false) => direct_k::<DEC_LINEAR, false>(d, n, side, cols, base, out),
-        (false, true) => direct_k::<DEC_LINEAR, true>(d, n, side, cols, base, out),
+    match (d.srgb, d.channels) {
+        (true, 1) => direct_k::<DEC_SRGB_VBMI, false, 1, 1>(d, n, side, cols, base, out),
+        (true, 3) => direct_k::<DEC_SRGB_VBMI, false, 3, 3>(d, n, side, cols, base, out),
+        (true, _) => direct_k::<DEC_SRGB_VBMI, true, 4, 4>(d, n, side, cols, base, out),
+        (false, 1) => direct_k::<DEC_LINEAR, false, 1, 1>(d, n, side, cols, base, out),
+        (false, 3) => direct_k::<DEC_LINEAR, false, 3, 3>(d, n, side, cols, base, out),
+        (false, _) => direct_k::<DEC_LINEAR, true, 4, 4>(d, n, side, cols, base, out),
     }
 }
 
@@ -998,11 +1007,13 @@ pub(crate) unsafe fn warp_bilinear_direct(
 /// bytes; `uv.len() * channels == out.len()`.
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx2,fma")]
 pub(crate) unsafe fn remap_bilinear_direct(d: &Direct<'_>, uv: &[[f32; 2]], out: &mut [u8]) -> u64 {
-    match (d.srgb, d.channels == 4) {
-        (true, false) => direct_uv::<DEC_SRGB_VBMI, false>(d, uv, out),
-        (true, true) => direct_uv::<DEC_SRGB_VBMI, true>(d, uv, out),
-        (false, false) => direct_uv::<DEC_LINEAR, false>(d, uv, out),
-        (false, true) => direct_uv::<DEC_LINEAR, true>(d, uv, out),
+    match (d.srgb, d.channels) {
+        (true, 1) => direct_uv::<DEC_SRGB_VBMI, false, 1, 1>(d, uv, out),
+        (true, 3) => direct_uv::<DEC_SRGB_VBMI, false, 3, 3>(d, uv, out),
+        (true, _) => direct_uv::<DEC_SRGB_VBMI, true, 4, 4>(d, uv, out),
+        (false, 1) => direct_uv::<DEC_LINEAR, false, 1, 1>(d, uv, out),
+        (false, 3) => direct_uv::<DEC_LINEAR, false, 3, 3>(d, uv, out),
+        (false, _) => direct_uv::<DEC_LINEAR, true, 4, 4>(d, uv, out),
     }
 }
 
@@ -1018,11 +1029,14 @@ struct DirectK {
     cval: [f32; 4],
 }
 
+/// `C` output channels (1, 3 or 4), filtered as `nch(A)` (a grey image's two
+/// extra lanes are filtered and dropped), read `BPT` bytes per texel.
 #[inline(always)]
-unsafe fn direct_setup<const DEC: u8, const A: bool>(d: &Direct<'_>) -> DirectK {
-    let c = nch(A);
-    debug_assert_eq!(d.channels, c);
-    debug_assert_eq!(d.data.len(), d.width as usize * d.height as usize * c);
+unsafe fn direct_setup<const DEC: u8, const A: bool, const C: usize, const BPT: u8>(d: &Direct<'_>) -> DirectK {
+    debug_assert_eq!(d.channels, C);
+    debug_assert_eq!(d.data.len(), d.width as usize * d.height as usize * C);
+    debug_assert!(BPT != 1 || d.data.len() >= 4);
+    let c = C;
     let plan = Plan {
         texels: d.data,
         offsets: vec![0],
@@ -1036,11 +1050,15 @@ unsafe fn direct_setup<const DEC: u8, const A: bool>(d: &Direct<'_>) -> DirectK 
         mode: MipMode::None,
         bilinear: true,
         srgb: d.srgb,
-        channels: c,
+        channels: nch(A),
         aniso: None,
         profile: false,
     };
-    let k = make_k::<DEC>(&plan);
+    let mut k = make_k::<DEC>(&plan);
+    if BPT == 1 {
+        // The byte offset of the image's last 32-bit word (see `texel`).
+        k.last = i!((d.data.len() - 4) as i32);
+    }
     let lv = level(&k, _mm512_setzero_si512());
     let mut pick = [0u8; 64];
     for (e, p) in pick.iter_mut().enumerate() {
@@ -1059,7 +1077,7 @@ unsafe fn direct_setup<const DEC: u8, const A: bool>(d: &Direct<'_>) -> DirectK 
 /// `m` (1..=16) pixels at normalised (u, v), those in `keep` with a source
 /// point: bilinear at level 0, encoded to 8 bits at `dst` (m * channels bytes).
 #[inline(always)]
-unsafe fn direct16<const DEC: u8, const A: bool>(
+unsafe fn direct16<const DEC: u8, const A: bool, const C: usize, const BPT: u8>(
     dk: &DirectK,
     u: __m512,
     v: __m512,
@@ -1068,17 +1086,13 @@ unsafe fn direct16<const DEC: u8, const A: bool>(
     dst: *mut u8,
 ) {
     use super::warp512::encode16;
-    let c = nch(A);
+    let c = C;
     let k = &dk.k;
     // As `batch` at level 0: lanes without a source point read nothing.
     let u = _mm512_maskz_mov_ps(keep, reduce(k.wu, u));
     let v = _mm512_maskz_mov_ps(keep, reduce(k.wv, v));
-    // RGB images are read where they lie, 3 bytes per texel.
-    let mut px = if A {
-        recon::<true, DEC, A, false, false>(k, &dk.lv, u, v, keep)
-    } else {
-        recon::<true, DEC, A, false, true>(k, &dk.lv, u, v, keep)
-    };
+    // Read where the texels lie, BPT bytes each.
+    let mut px = recon::<true, DEC, A, false, BPT>(k, &dk.lv, u, v, keep);
     let mut e = _mm512_setzero_si512();
     for ch in 0..c {
         let x = if k.scale[ch] == 1.0 { px[ch] } else { _mm512_mul_ps(px[ch], f!(k.scale[ch])) };
@@ -1097,7 +1111,7 @@ unsafe fn direct16<const DEC: u8, const A: bool>(
 }
 
 #[inline(always)]
-unsafe fn direct_k<const DEC: u8, const A: bool>(
+unsafe fn direct_k<const DEC: u8, const A: bool, const C: usize, const BPT: u8>(
     d: &Direct<'_>,
     n: &[[f64; 3]; 3],
     side: f64,
@@ -1106,8 +1120,8 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
     out: &mut [u8],
 ) -> u64 {
     use super::warp512::{row_abc, uv16};
-    let c = nch(A);
-    let dk = direct_setup::<DEC, A>(d);
+    let c = C;
+    let dk = direct_setup::<DEC, A, C, BPT>(d);
     let npx = out.len() / c;
     let mut fin = 0u64;
     let mut i = 0;
@@ -1120,7 +1134,7 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
             let m = (run - j).min(L);
             let (u, v, keep) = uv16(n, side, abc, (col + j) as f64);
             let keep = keep & if m == L { 0xffff } else { (1u16 << m) - 1 };
-            direct16::<DEC, A>(&dk, u, v, keep, m, out.as_mut_ptr().add((i + j) * c));
+            direct16::<DEC, A, C, BPT>(&dk, u, v, keep, m, out.as_mut_ptr().add((i + j) * c));
             fin += keep.count_ones() as u64;
             j += m;
         }
@@ -1130,10 +1144,14 @@ unsafe fn direct_k<const DEC: u8, const A: bool>(
 }
 
 #[inline(always)]
-unsafe fn direct_uv<const DEC: u8, const A: bool>(d: &Direct<'_>, uv: &[[f32; 2]], out: &mut [u8]) -> u64 {
-    let c = nch(A);
+unsafe fn direct_uv<const DEC: u8, const A: bool, const C: usize, const BPT: u8>(
+    d: &Direct<'_>,
+    uv: &[[f32; 2]],
+    out: &mut [u8],
+) -> u64 {
+    let c = C;
     debug_assert_eq!(uv.len() * c, out.len());
-    let dk = direct_setup::<DEC, A>(d);
+    let dk = direct_setup::<DEC, A, C, BPT>(d);
     let inf = f!(f32::INFINITY);
     let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
     let odd = _mm512_add_epi32(even, i!(1));
@@ -1154,7 +1172,7 @@ unsafe fn direct_uv<const DEC: u8, const A: bool>(d: &Direct<'_>, uv: &[[f32; 2]
         let keep = lanes
             & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(u), inf)
             & _mm512_cmp_ps_mask::<_CMP_LT_OQ>(_mm512_abs_ps(v), inf);
-        direct16::<DEC, A>(&dk, u, v, keep, m, out.as_mut_ptr().add(i * c));
+        direct16::<DEC, A, C, BPT>(&dk, u, v, keep, m, out.as_mut_ptr().add(i * c));
         fin += keep.count_ones() as u64;
         i += m;
     }
