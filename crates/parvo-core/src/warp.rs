@@ -442,9 +442,9 @@ pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Re
 /// `channels`, row-major, row 0 on top) into 8-bit `out`: what
 /// [`warp_projective`] gives for a level-0-only texture of the image
 /// (`p.sampler.filter` must be `Bilinear`; its wraps and border apply), but on
-/// CPUs with AVX-512 (and VBMI) it samples 3- and 4-channel images where they
-/// lie, with coordinates, filtering and encoding in one pass: no texture is
-/// built. Elsewhere it builds that texture and calls [`warp_projective`].
+/// CPUs with AVX-512 (and VBMI) it samples grey, RGB and RGBA images where
+/// they lie, with coordinates, filtering and encoding in one pass: no texture
+/// is built. Elsewhere it builds that texture and calls [`warp_projective`].
 pub fn warp_bilinear_u8(
     data: &[u8],
     width: u32,
@@ -457,44 +457,63 @@ pub fn warp_bilinear_u8(
     if p.sampler.filter != Filter::Bilinear {
         return Err(Error::arg("filter", format!("{} given; this warp is bilinear only", p.sampler.filter)));
     }
-    let opts = crate::TextureOptions { srgb, mipmaps: false, ..Default::default() };
     #[cfg(target_arch = "x86_64")]
-    if direct_channels(channels, data.len()) && crate::simd::direct_supported() {
-        crate::texture::check_shape(width, height, channels, data.len(), &opts.limits)?;
+    if let Some(d) = direct_image(data, width, height, channels, srgb, &p.sampler, p.cval)? {
         check_params(p, channels, out.len())?;
-        p.sampler.validate()?;
         let nm = NormMap::new(&p.map, width, height, p.side);
-        let d = crate::simd::Direct {
-            data,
-            width,
-            height,
-            channels: channels as usize,
-            srgb,
-            wrap_u: p.sampler.wrap_u,
-            wrap_v: p.sampler.wrap_v,
-            border: p.sampler.border,
-            cval: p.cval,
-        };
-        let c = channels as usize;
         let cols = p.cols as usize;
         let fin: u64 = out
-            .par_chunks_mut(CHUNK * c)
+            .par_chunks_mut(CHUNK * d.channels)
             .enumerate()
-            // SAFETY: `direct_supported` checked the CPU; `check_shape` the buffer's length.
+            // SAFETY: `direct_image` checked the CPU and the buffer's length.
             .map(|(ci, o)| unsafe { crate::simd::warp_bilinear_direct(&d, &nm.n, nm.side, cols, ci * CHUNK, o) })
             .sum();
-        let samples = p.rows as u64 * p.cols as u64;
-        return Ok(Stats { samples, texel_reads: 4 * fin, lerps: 3 * fin, weights: 0, probes: fin });
+        return Ok(direct_stats(p.rows as u64 * p.cols as u64, fin));
     }
-    let tex = Texture::from_u8(data, width, height, channels, opts)?;
+    let tex = Texture::from_u8(data, width, height, channels, level0_only(srgb))?;
     warp_projective(&tex, p, WarpOutput::U8(out))
 }
 
-/// Whether the in-place kernels take this image: RGB, RGBA, or grey of at
-/// least 4 bytes (a grey texel is read as the low byte of a 32-bit word).
+fn level0_only(srgb: bool) -> crate::TextureOptions {
+    crate::TextureOptions { srgb, mipmaps: false, ..Default::default() }
+}
+
+/// The image for the in-place kernels, its shape and the sampler checked; None
+/// where they do not run: a CPU without AVX-512 and VBMI, 2 channels, or a grey
+/// image under 4 bytes (a grey texel is read as the low byte of a 32-bit word).
 #[cfg(target_arch = "x86_64")]
-fn direct_channels(channels: u32, len: usize) -> bool {
-    channels == 3 || channels == 4 || (channels == 1 && len >= 4)
+fn direct_image<'a>(
+    data: &'a [u8],
+    width: u32,
+    height: u32,
+    channels: u32,
+    srgb: bool,
+    sampler: &Sampler,
+    cval: [f32; 4],
+) -> Result<Option<crate::simd::Direct<'a>>> {
+    let taken = channels == 3 || channels == 4 || (channels == 1 && data.len() >= 4);
+    if !taken || !crate::simd::direct_supported() {
+        return Ok(None);
+    }
+    crate::texture::check_shape(width, height, channels, data.len(), &level0_only(srgb).limits)?;
+    sampler.validate()?;
+    Ok(Some(crate::simd::Direct {
+        data,
+        width,
+        height,
+        channels: channels as usize,
+        srgb,
+        wrap_u: sampler.wrap_u,
+        wrap_v: sampler.wrap_v,
+        border: sampler.border,
+        cval,
+    }))
+}
+
+/// The counts of `fin` bilinear samples of `samples` (the others read nothing).
+#[cfg(target_arch = "x86_64")]
+fn direct_stats(samples: u64, fin: u64) -> Stats {
+    Stats { samples, texel_reads: 4 * fin, lerps: 3 * fin, weights: 0, probes: fin }
 }
 
 /// [`remap_encoded`] with the bilinear filter at level 0 for an 8-bit image
@@ -517,38 +536,24 @@ pub fn remap_bilinear_u8(
     if sampler.filter != Filter::Bilinear {
         return Err(Error::arg("filter", format!("{} given; this remap is bilinear only", sampler.filter)));
     }
-    let opts = crate::TextureOptions { srgb, mipmaps: false, ..Default::default() };
     #[cfg(target_arch = "x86_64")]
-    if direct_channels(channels, data.len()) && crate::simd::direct_supported() {
-        crate::texture::check_shape(width, height, channels, data.len(), &opts.limits)?;
-        sampler.validate()?;
-        let c = channels as usize;
+    if let Some(d) = direct_image(data, width, height, channels, srgb, sampler, cval)? {
+        let c = d.channels;
         if out.len() != uv.len() * c {
             return Err(Error::arg("out", format!("has {} values, need {} ({} samples)", out.len(), uv.len() * c, uv.len())));
         }
         if cval.iter().any(|x| !x.is_finite()) {
             return Err(Error::arg("cval", "must be finite"));
         }
-        let d = crate::simd::Direct {
-            data,
-            width,
-            height,
-            channels: c,
-            srgb,
-            wrap_u: sampler.wrap_u,
-            wrap_v: sampler.wrap_v,
-            border: sampler.border,
-            cval,
-        };
         let fin: u64 = out
             .par_chunks_mut(CHUNK * c)
             .zip(uv.par_chunks(CHUNK))
-            // SAFETY: `direct_supported` checked the CPU; `check_shape` the buffer's length; the chunks pair up.
+            // SAFETY: `direct_image` checked the CPU and the buffer's length; the chunks pair up.
             .map(|(o, u)| unsafe { crate::simd::remap_bilinear_direct(&d, u, o) })
             .sum();
-        return Ok(Stats { samples: uv.len() as u64, texel_reads: 4 * fin, lerps: 3 * fin, weights: 0, probes: fin });
+        return Ok(direct_stats(uv.len() as u64, fin));
     }
-    let tex = Texture::from_u8(data, width, height, channels, opts)?;
+    let tex = Texture::from_u8(data, width, height, channels, level0_only(srgb))?;
     remap_encoded(&tex, sampler, uv, None, cval, false, WarpOutput::U8(out))
 }
 

@@ -962,6 +962,21 @@ pub(crate) struct Direct<'a> {
     pub cval: [f32; 4],
 }
 
+/// `f::<DEC, A, C, BPT>(args)` for the image `d`: its decode (sRGB or
+/// linear) and its layout (grey, RGB, RGBA where they lie).
+macro_rules! by_format {
+    ($d:expr, $f:ident($($a:expr),*)) => {
+        match ($d.srgb, $d.channels) {
+            (true, 1) => $f::<DEC_SRGB_VBMI, false, 1, 1>($($a),*),
+            (true, 3) => $f::<DEC_SRGB_VBMI, false, 3, 3>($($a),*),
+            (true, _) => $f::<DEC_SRGB_VBMI, true, 4, 4>($($a),*),
+            (false, 1) => $f::<DEC_LINEAR, false, 1, 1>($($a),*),
+            (false, 3) => $f::<DEC_LINEAR, false, 3, 3>($($a),*),
+            (false, _) => $f::<DEC_LINEAR, true, 4, 4>($($a),*),
+        }
+    };
+}
+
 /// Whether [`warp_bilinear_direct`] runs on this CPU (it decodes sRGB by VBMI byte permutes).
 pub(crate) fn direct_supported() -> bool {
     supported() && vbmi() && is_x86_feature_detected!("avx512vbmi")
@@ -987,14 +1002,7 @@ pub(crate) unsafe fn warp_bilinear_direct(
     base: usize,
     out: &mut [u8],
 ) -> u64 {
-    match (d.srgb, d.channels) {
-        (true, 1) => direct_k::<DEC_SRGB_VBMI, false, 1, 1>(d, n, side, cols, base, out),
-        (true, 3) => direct_k::<DEC_SRGB_VBMI, false, 3, 3>(d, n, side, cols, base, out),
-        (true, _) => direct_k::<DEC_SRGB_VBMI, true, 4, 4>(d, n, side, cols, base, out),
-        (false, 1) => direct_k::<DEC_LINEAR, false, 1, 1>(d, n, side, cols, base, out),
-        (false, 3) => direct_k::<DEC_LINEAR, false, 3, 3>(d, n, side, cols, base, out),
-        (false, _) => direct_k::<DEC_LINEAR, true, 4, 4>(d, n, side, cols, base, out),
-    }
+    by_format!(d, direct_k(d, n, side, cols, base, out))
 }
 
 /// Output pixels `base .. base + out.len() / channels` of a remap whose
@@ -1007,14 +1015,7 @@ pub(crate) unsafe fn warp_bilinear_direct(
 /// bytes; `uv.len() * channels == out.len()`.
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx2,fma")]
 pub(crate) unsafe fn remap_bilinear_direct(d: &Direct<'_>, uv: &[[f32; 2]], out: &mut [u8]) -> u64 {
-    match (d.srgb, d.channels) {
-        (true, 1) => direct_uv::<DEC_SRGB_VBMI, false, 1, 1>(d, uv, out),
-        (true, 3) => direct_uv::<DEC_SRGB_VBMI, false, 3, 3>(d, uv, out),
-        (true, _) => direct_uv::<DEC_SRGB_VBMI, true, 4, 4>(d, uv, out),
-        (false, 1) => direct_uv::<DEC_LINEAR, false, 1, 1>(d, uv, out),
-        (false, 3) => direct_uv::<DEC_LINEAR, false, 3, 3>(d, uv, out),
-        (false, _) => direct_uv::<DEC_LINEAR, true, 4, 4>(d, uv, out),
-    }
+    by_format!(d, direct_uv(d, uv, out))
 }
 
 /// What every 16 pixels of the direct warp share: the level-0 kernel state and the encoder's.
