@@ -166,6 +166,13 @@ def remap_maps(M, rows, cols):
     return x.astype(np.float32), y.astype(np.float32)
 
 
+def format_arrays(img):
+    """The photograph as the other input formats of the warps: grey uint8 (its green channel,
+    sRGB), RGB uint16 (x 257, linear as parvo takes uint16) and RGB float32 (/ 255, linear)."""
+    return {"grey u8": np.ascontiguousarray(img[..., 1]), "RGB u16": img.astype(np.uint16) * 257,
+            "RGB f32": img.astype(np.float32) / 255.0}
+
+
 def rows_for(img, H, rows, cols):
     """name -> (callable returning uint8 (rows, cols, 3), note)."""
     M = np.linalg.inv(H)
@@ -264,6 +271,19 @@ def rows_for(img, H, rows, cols):
         if f in parvo.FILTERS:
             out[f"parvo {f} (prebuilt Texture)"] = (lambda f=f: warm(f),
                                                     "the texture and its pyramid built once, outside the timing")
+    # Other formats of the same photograph, time only (no PSNR): cv2 on the same array is the peer.
+    for fmt, arr in format_arrays(img).items():
+        try:
+            import cv2
+            out[f"cv2 INTER_LINEAR {fmt}"] = (
+                lambda arr=arr: (cv2.warpPerspective(arr, H, (cols, rows), flags=cv2.INTER_LINEAR,
+                                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0), None)[1],
+                f"the photograph as {fmt}, time only")
+        except ImportError:
+            pass
+        for f in dict.fromkeys(("bilinear", d)):
+            out[f"parvo {f} {fmt}"] = (lambda f=f, arr=arr: (parvo.warp_perspective(arr, H, (rows, cols), filter=f),
+                                                             None)[1], f"the photograph as {fmt}, time only")
     out["parvo Texture build"] = (lambda: (parvo.Texture(img, srgb=True), None)[1],
                                   "parvo.Texture(img, srgb=True): level 0 and the pyramid (no image)")
     out["parvo Texture build mipmaps=False"] = (lambda: (parvo.Texture(img, srgb=True, mipmaps=False), None)[1],
@@ -449,6 +469,13 @@ def main(argv=None):
         for f in dict.fromkeys(("bilinear", d)):
             if rb and f"parvo.remap {f}" in results:
                 targets[f"remap_{f}_time_ratio"] = results[f"parvo.remap {f}"]["median_s"] / rb["median_s"]
+        fmts = {}
+        for fmt in format_arrays(img[:1, :1]):
+            b = results.get(f"cv2 INTER_LINEAR {fmt}")
+            if b:
+                fmts[fmt] = {f: results[f"parvo {f} {fmt}"]["median_s"] / b["median_s"]
+                             for f in dict.fromkeys(("bilinear", d)) if f"parvo {f} {fmt}" in results}
+        targets["formats_time_ratio"] = fmts
         for k, v in targets.items():
             if isinstance(v, float):
                 print(f"  {k}: {v:.2f}")
@@ -521,6 +548,10 @@ def write_md(path, doc):
                  if f"remap_{f}_time_ratio" in t]
         if remap:
             L.append("- `parvo.remap` on the same warp as maps, against cv2.remap INTER_LINEAR's time: " + ", ".join(remap))
+        fm = t.get("formats_time_ratio") or {}
+        if fm:
+            L.append("- other formats, against cv2 INTER_LINEAR on the same array: " + "; ".join(
+                f"{fmt}: " + ", ".join(f"`{f}` {r:.1f}x" for f, r in v.items()) for fmt, v in fm.items()))
         for f in ("aniso", "ewa"):
             if f"{f}_minified_gain_db" in t:
                 L.append(f"- `{f}`: {t[f + '_minified_gain_db']:+.2f} dB over cv2 INTER_LINEAR in the minified region "

@@ -410,6 +410,31 @@ def test_warp_perspective_equals_remap_of_its_maps(rng, filter):
     assert np.abs(r1.astype(int) - r2).mean() < 0.5 and np.abs(r1.astype(int) - r2).max() <= 4
 
 
+@pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
+@pytest.mark.parametrize("srgb", [False, True])
+def test_grey_warps_as_one_channel_of_rgb(rng, filter, srgb):
+    # Channels are filtered independently: grey (its own kernel, one byte per texel) gives
+    # exactly the green channel of the RGB warp, across every level a 6x minification uses.
+    img = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    H = np.array([[0.35, 0.05, 4.0], [0.02, 0.5, 1.0], [2.5e-3, 1e-3, 1.0]])
+    rgb = parvo.warp_perspective(img, H, (75, 100), filter=filter, srgb=srgb)
+    grey = parvo.warp_perspective(np.ascontiguousarray(img[..., 1]), H, (75, 100), filter=filter, srgb=srgb)
+    np.testing.assert_array_equal(grey, rgb[..., 1])
+
+
+@pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
+@pytest.mark.parametrize("channels", [3, 4])
+def test_uint16_warps_as_float32(rng, filter, channels):
+    # The same values as uint16 (8-byte texels, their own kernel) and as float32 (the scalar
+    # sampler): within float rounding and uint16's half-LSB output rounding.
+    img = rng.integers(0, 65536, (120, 160, channels), dtype=np.uint16)
+    H = np.array([[0.35, 0.05, 4.0], [0.02, 0.5, 1.0], [2.5e-3, 1e-3, 1.0]])
+    a = parvo.warp_perspective(img, H, (75, 100), filter=filter)
+    b = parvo.warp_perspective(img.astype(np.float32) / 65535.0, H, (75, 100), filter=filter)
+    assert a.dtype == np.uint16
+    np.testing.assert_allclose(a / 65535.0, b, atol=1.5 / 65535.0, rtol=0)
+
+
 @pytest.mark.parametrize("filter", present("trilinear", "aniso", "ewa"))
 def test_minification_removes_aliasing(filter):
     # A 1-texel checkerboard shrunk 4x: the mean (linear) grey, not a moire of 0s and 1s.

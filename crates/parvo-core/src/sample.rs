@@ -650,7 +650,7 @@ impl Texture {
 
     /// The backend that [`Texture::sample_with`] runs for this texture, sampler
     /// and request on this CPU: a SIMD kernel for 8-bit textures stored four
-    /// channels per texel (RGB8, RGBA8) with the GL filters (nearest or
+    /// channels per texel (RGB8, RGBA8; on AVX-512 also grey, RGB16 and RGBA16) with the GL filters (nearest or
     /// bilinear reconstruction, every mip mode) and aniso (AVX-512 and AVX2; with
     /// per-sample derivatives; without them aniso is trilinear and runs the
     /// scalar reference); the scalar reference otherwise (the cubics and the
@@ -661,17 +661,24 @@ impl Texture {
             b => b,
         };
         let b = crate::simd::cpu_backend(req);
-        if b == Backend::Scalar || !self.simd_supported(sampler) {
+        if b == Backend::Scalar || !self.simd_supported(sampler, b) {
             Backend::Scalar
         } else {
             b
         }
     }
 
-    fn simd_supported(&self, sampler: &Sampler) -> bool {
+    fn simd_supported(&self, sampler: &Sampler, b: Backend) -> bool {
         let total = self.levels().last().map(|l| l.offset as u64 + l.width as u64 * l.height as u64).unwrap_or(0);
-        matches!(self.texels(), Texels::U8(_))
-            && self.stored_channels() == 4
+        let avx512 = b == Backend::Avx512;
+        let format = match self.texels() {
+            // Grey (one byte per texel) on AVX-512, whose 1-byte fetch reads 32-bit words: at least one.
+            Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && avx512 && total >= 4),
+            // RGB16 and RGBA16 (8-byte texels) on AVX-512.
+            Texels::U16(_) => self.stored_channels() == 4 && avx512,
+            Texels::F32(_) => false,
+        };
+        format
             && (sampler.filter.footprint() == Footprint::Lambda || sampler.filter == Filter::Aniso)
             && matches!(sampler.filter.reconstruction(), Reconstruction::Nearest | Reconstruction::Bilinear)
             // Integer texel arithmetic in 32-bit lanes: indices up to 3 sides, texel counts below 2^31.
@@ -746,7 +753,13 @@ impl Texture {
             be = Backend::Scalar;
         }
         if be != Backend::Scalar {
-            if let Texels::U8(d) = self.texels() {
+            let bytes = match self.texels() {
+                Texels::U8(d) => Some(&d[..]),
+                // SAFETY: any u16 slice is a valid byte slice of twice the length.
+                Texels::U16(d) => Some(unsafe { std::slice::from_raw_parts(d.as_ptr() as *const u8, d.len() * 2) }),
+                Texels::F32(_) => None,
+            };
+            if let Some(d) = bytes {
                 let q = (self.level_count() - 1) as u32;
                 let (mode, src) = match lod {
                     Lod::Base => {
@@ -779,6 +792,7 @@ impl Texture {
                     bilinear,
                     srgb: self.srgb(),
                     channels: c,
+                    bits16: matches!(self.texels(), Texels::U16(_)),
                     aniso: aniso.then_some((sampler.max_aniso, sampler.probe_density)),
                     profile: R::ON,
                 };

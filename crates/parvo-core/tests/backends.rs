@@ -140,8 +140,14 @@ fn simd_kernels_run_where_expected() {
     // Formats and filters without a kernel run the reference.
     let bicubic = Sampler::new(Filter::Bicubic, Wrap::Repeat);
     assert_eq!(t.resolve_backend(&bicubic, Backend::Avx2), Backend::Scalar);
+    // Grey has a kernel on AVX-512 only (its 1-byte fetch), and only from 4 bytes of texels.
     let grey = Texture::from_u8(&[0; 4], 2, 2, 1, TextureOptions::default()).unwrap();
     assert_eq!(grey.resolve_backend(&s, Backend::Avx2), Backend::Scalar);
+    if simd_backends().contains(&Backend::Avx512) {
+        assert_eq!(grey.resolve_backend(&s, Backend::Avx512), Backend::Avx512);
+        let tiny = Texture::from_u8(&[0; 2], 2, 1, 1, TextureOptions::default()).unwrap();
+        assert_eq!(tiny.resolve_backend(&s, Backend::Avx512), Backend::Scalar);
+    }
     let f = Texture::from_f32(&[0.0; 16], 2, 2, 4, TextureOptions::default()).unwrap();
     assert_eq!(f.resolve_backend(&s, Backend::Avx2), Backend::Scalar);
 }
@@ -151,7 +157,7 @@ fn backends_agree_on_random_inputs() {
     let mut r = Rng(0x9e37_79b9_7f4a_7c15);
     let sizes = [(64u32, 64u32), (37, 23), (1, 16), (16, 1), (1, 1), (128, 5), (200, 96)];
     for (ti, &(w, h)) in sizes.iter().enumerate() {
-        for channels in [3u32, 4] {
+        for channels in [1u32, 3, 4] {
             for srgb in [false, true] {
                 let tex = texture(&mut r, w, h, channels, srgb);
                 for filter in Filter::ALL {
@@ -202,10 +208,13 @@ fn backends_agree_on_a_minified_plane() {
             dy.push([0.0, z * z / h as f32 * 0.3]);
         }
     }
-    for filter in Filter::ALL {
-        for wrap in Wrap::ALL {
-            let s = Sampler { border: [0.1, 0.2, 0.3, 0.4], ..Sampler::new(filter, wrap) };
-            compare(&tex, &s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, "plane");
+    let grey = texture(&mut r, 256, 128, 1, true);
+    for t in [&tex, &grey] {
+        for filter in Filter::ALL {
+            for wrap in Wrap::ALL {
+                let s = Sampler { border: [0.1, 0.2, 0.3, 0.4], ..Sampler::new(filter, wrap) };
+                compare(t, &s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, "plane");
+            }
         }
     }
 }
@@ -214,11 +223,11 @@ fn backends_agree_on_a_minified_plane() {
 fn other_formats_fall_back_and_agree() {
     let mut r = Rng(3);
     let (w, h) = (19u32, 12u32);
-    let d16: Vec<u16> = (0..w * h * 4).map(|_| r.next() as u16).collect();
+    let d16: Vec<u16> = (0..w * h * 2).map(|_| r.next() as u16).collect();
     let df: Vec<f32> = (0..w * h * 2).map(|_| r.f()).collect();
     let d8: Vec<u8> = (0..w * h * 2).map(|_| r.next() as u8).collect();
     let texs = [
-        Texture::from_u16(&d16, w, h, 4, TextureOptions::default()).unwrap(),
+        Texture::from_u16(&d16, w, h, 2, TextureOptions::default()).unwrap(),
         Texture::from_f32(&df, w, h, 2, TextureOptions::default()).unwrap(),
         Texture::from_u8(&d8, w, h, 2, TextureOptions { srgb: true, ..Default::default() }).unwrap(),
     ];
@@ -234,9 +243,41 @@ fn other_formats_fall_back_and_agree() {
 }
 
 #[test]
+fn sixteen_bit_kernels_agree() {
+    // RGB16 / RGBA16 (8-byte texels, two 64-bit gathers per 16 texels) on AVX-512.
+    let mut r = Rng(0x16b1_7e57);
+    for (w, h) in [(64u32, 64u32), (37, 23), (1, 16), (1, 1), (200, 96)] {
+        for channels in [3u32, 4] {
+            for srgb in [false, true] {
+                let data: Vec<u16> = (0..w * h * channels).map(|_| r.next() as u16).collect();
+                let tex = Texture::from_u16(&data, w, h, channels, TextureOptions { srgb, ..Default::default() }).unwrap();
+                for be in simd_backends() {
+                    let want = if be == Backend::Avx512 { be } else { Backend::Scalar };
+                    assert_eq!(tex.resolve_backend(&Sampler::default(), be), want);
+                }
+                for filter in Filter::ALL {
+                    let mut s = sampler(&mut r, filter);
+                    s.probe_density = [1.0, 1.5][r.below(2)];
+                    let n = [7usize, 100, 4133][r.below(3)];
+                    let uv = coords(&mut r, n, w, h);
+                    let (dx, dy) = derivs(&mut r, n, w, h);
+                    let what = format!("u16 {w}x{h}x{channels} srgb={srgb} {filter}");
+                    compare(&tex, &s, &uv, Lod::Base, &format!("{what} base"));
+                    compare(&tex, &s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, &format!("{what} derivs"));
+                    for l in [0.0, 1.25, 40.0, r.range(0.0, 8.0)] {
+                        compare(&tex, &s, &uv, Lod::Level(l), &format!("{what} level {l}"));
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn aniso_kernels_agree_on_every_max_aniso_and_density() {
     let mut r = Rng(0x51ed_2701);
-    for (w, h, channels, srgb) in [(256u32, 128u32, 3u32, true), (64, 64, 4, false), (37, 23, 3, false), (1, 16, 4, true)] {
+    let cases = [(256u32, 128u32, 3u32, true), (64, 64, 4, false), (37, 23, 3, false), (1, 16, 4, true), (61, 47, 1, true), (32, 32, 1, false)];
+    for (w, h, channels, srgb) in cases {
         let tex = texture(&mut r, w, h, channels, srgb);
         for ma in [1u32, 2, 7, 16, 64] {
             for d in [1.0f32, 1.5, 2.5, 4.0] {
@@ -247,9 +288,10 @@ fn aniso_kernels_agree_on_every_max_aniso_and_density() {
                 let uv = coords(&mut r, n, w, h);
                 let (dx, dy) = derivs(&mut r, n, w, h);
                 let lod = Lod::Derivatives { duv_dx: &dx, duv_dy: &dy };
-                // Both SIMD backends have an aniso kernel (no silent scalar fallback).
+                // Both SIMD backends have an aniso kernel (no silent scalar fallback); grey AVX-512 only.
                 for be in simd_backends() {
-                    assert_eq!(tex.resolve_backend(&s, be), be);
+                    let want = if channels == 1 && be != Backend::Avx512 { Backend::Scalar } else { be };
+                    assert_eq!(tex.resolve_backend(&s, be), want);
                 }
                 compare(&tex, &s, &uv, lod, &format!("aniso {w}x{h} max_aniso {ma} density {d}"));
                 // The per-sample profiles too.

@@ -57,7 +57,8 @@ struct K {
     /// DEC_SRGB_VBMI: byte plane b of the fixed-point table, entries 64 q .. 64 q + 64, at 4 b + q.
     planes: [__m512i; 12],
     /// DEC_SRGB_VBMI: per colour channel, the byte indices that gather its
-    /// three looked-up bytes into one little-endian word (two permutes).
+    /// three looked-up bytes into one little-endian word (two permutes);
+    /// 16-bit textures: per channel, the word indices of `texel16`.
     pick: [__m512i; 6],
     bias: __m512,
     min_lod: __m512,
@@ -102,6 +103,9 @@ pub(super) unsafe fn chunk(
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> (Stats, Option<CostProfile>) {
+    if p.bits16 {
+        return chunk16(p, uv, lod, out);
+    }
     let dec = if !p.srgb {
         DEC_LINEAR
     } else if vbmi() {
@@ -112,22 +116,72 @@ pub(super) unsafe fn chunk(
     // Repeat on both axes of a power-of-two texture (the common case) gets
     // its own instance, with wrapping by mask and no wrap-mode dispatch.
     let rp = p.wrap_u == Wrap::Repeat && p.wrap_v == Wrap::Repeat && pow2(p);
+    // Grey: one byte per texel, one channel out (`texel`'s 1-byte fetch).
+    let grey = p.channels == 1;
+    macro_rules! go {
+        ($bil:literal, $a:literal, $rp:literal, $bpt:literal) => {
+            match dec {
+                DEC_LINEAR => chunk_f::<$bil, DEC_LINEAR, $a, $rp, $bpt>(p, uv, lod, out),
+                DEC_SRGB_GATHER => chunk_f::<$bil, DEC_SRGB_GATHER, $a, $rp, $bpt>(p, uv, lod, out),
+                _ => chunk_vbmi::<$bil, $a, $rp, $bpt>(p, uv, lod, out),
+            }
+        };
+    }
+    if p.aniso.is_some() {
+        macro_rules! an {
+            ($a:literal, $rp:literal, $bpt:literal) => {
+                match dec {
+                    DEC_LINEAR => aniso_f::<DEC_LINEAR, $a, $rp, $bpt>(p, uv, lod, out),
+                    DEC_SRGB_GATHER => aniso_f::<DEC_SRGB_GATHER, $a, $rp, $bpt>(p, uv, lod, out),
+                    _ => aniso_vbmi::<$a, $rp, $bpt>(p, uv, lod, out),
+                }
+            };
+        }
+        return match (grey, p.channels == 4, rp) {
+            (true, _, false) => an!(false, false, 1),
+            (true, _, true) => an!(false, true, 1),
+            (false, false, false) => an!(false, false, 4),
+            (false, false, true) => an!(false, true, 4),
+            (false, true, false) => an!(true, false, 4),
+            (false, true, true) => an!(true, true, 4),
+        };
+    }
+    let st = match (p.bilinear, grey, p.channels == 4, rp) {
+        (false, true, _, false) => go!(false, false, false, 1),
+        (false, true, _, true) => go!(false, false, true, 1),
+        (true, true, _, false) => go!(true, false, false, 1),
+        (true, true, _, true) => go!(true, false, true, 1),
+        (false, false, false, false) => go!(false, false, false, 4),
+        (false, false, false, true) => go!(false, false, true, 4),
+        (false, false, true, false) => go!(false, true, false, 4),
+        (false, false, true, true) => go!(false, true, true, 4),
+        (true, false, false, false) => go!(true, false, false, 4),
+        (true, false, false, true) => go!(true, false, true, 4),
+        (true, false, true, false) => go!(true, true, false, 4),
+        (true, false, true, true) => go!(true, true, true, 4),
+    };
+    (st, None)
+}
+
+/// [`chunk`] for 16-bit textures stored four channels per texel (8 bytes).
+unsafe fn chunk16(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> (Stats, Option<CostProfile>) {
+    let rp = p.wrap_u == Wrap::Repeat && p.wrap_v == Wrap::Repeat && pow2(p);
     macro_rules! go {
         ($bil:literal, $a:literal, $rp:literal) => {
-            match dec {
-                DEC_LINEAR => chunk_f::<$bil, DEC_LINEAR, $a, $rp>(p, uv, lod, out),
-                DEC_SRGB_GATHER => chunk_f::<$bil, DEC_SRGB_GATHER, $a, $rp>(p, uv, lod, out),
-                _ => chunk_vbmi::<$bil, $a, $rp>(p, uv, lod, out),
+            if p.srgb {
+                chunk_f::<$bil, DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out)
+            } else {
+                chunk_f::<$bil, DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out)
             }
         };
     }
     if p.aniso.is_some() {
         macro_rules! an {
             ($a:literal, $rp:literal) => {
-                match dec {
-                    DEC_LINEAR => aniso_f::<DEC_LINEAR, $a, $rp>(p, uv, lod, out),
-                    DEC_SRGB_GATHER => aniso_f::<DEC_SRGB_GATHER, $a, $rp>(p, uv, lod, out),
-                    _ => aniso_vbmi::<$a, $rp>(p, uv, lod, out),
+                if p.srgb {
+                    aniso_f::<DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out)
+                } else {
+                    aniso_f::<DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out)
                 }
             };
         }
@@ -160,6 +214,10 @@ fn pow2(p: &Plan<'_>) -> bool {
 /// byte planes looked up 64 bytes at a time by VBMI byte permutes.
 const DEC_LINEAR: u8 = 0;
 const DEC_SRGB_GATHER: u8 = 1;
+/// 16-bit textures (8-byte texels): codes 0..65535 as floats, or the colour
+/// channels through the 16-bit sRGB table by gathers.
+const DEC_LINEAR16: u8 = 3;
+const DEC_SRGB16: u8 = 4;
 const DEC_SRGB_VBMI: u8 = 2;
 
 /// The sRGB table as 23-bit fixed point (1.0 = 2^23), which keeps every entry
@@ -171,27 +229,27 @@ fn vbmi() -> bool {
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx2,fma")]
-unsafe fn chunk_f<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn chunk_f<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> Stats {
-    chunk_k::<BIL, DEC, A, RP>(p, uv, lod, out)
+    chunk_k::<BIL, DEC, A, RP, BPT>(p, uv, lod, out)
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx2,fma")]
-unsafe fn chunk_vbmi<const BIL: bool, const A: bool, const RP: bool>(
+unsafe fn chunk_vbmi<const BIL: bool, const A: bool, const RP: bool, const BPT: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> Stats {
-    chunk_k::<BIL, DEC_SRGB_VBMI, A, RP>(p, uv, lod, out)
+    chunk_k::<BIL, DEC_SRGB_VBMI, A, RP, BPT>(p, uv, lod, out)
 }
 
 #[inline(always)]
-unsafe fn chunk_k<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn chunk_k<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
@@ -201,7 +259,7 @@ unsafe fn chunk_k<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>
     let c = p.channels;
     debug_assert_eq!(out.len(), n * c);
     debug_assert!(p.offsets.len() <= 32);
-    let k = make_k::<DEC>(p);
+    let k = make_k::<DEC, BPT>(p);
     let mut cnt = Counts::default();
     let (cd, cfrac, ctwo) = match lod {
         LodSrc::Const(LevelChoice::Magnify) => (0, 0.0, false),
@@ -223,7 +281,7 @@ unsafe fn chunk_k<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>
     let full = n / L * L;
     let mut s = 0;
     while s < full {
-        step::<BIL, DEC, A, RP>(
+        step::<BIL, DEC, A, RP, BPT>(
             &k,
             &cl,
             uv.as_ptr().add(s),
@@ -244,23 +302,26 @@ unsafe fn chunk_k<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>
         tdx[..m].copy_from_slice(&dxs[full..]);
         tdy[..m].copy_from_slice(&dys[full..]);
         let mut tout = [0.0f32; L * 4];
-        step::<BIL, DEC, A, RP>(&k, &cl, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, &mut cnt);
+        step::<BIL, DEC, A, RP, BPT>(&k, &cl, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, &mut cnt);
         out[full * c..].copy_from_slice(&tout[..m * c]);
     }
     cnt.stats(n, BIL)
 }
 
 #[inline(always)]
-unsafe fn make_k<const DEC: u8>(p: &Plan<'_>) -> K {
+unsafe fn make_k<const DEC: u8, const BPT: u8>(p: &Plan<'_>) -> K {
+    debug_assert!(BPT != 1 || p.texels.len() >= 4);
     let fix = 1.0 / (1 << SRGB_FIX_BITS) as f32;
     let scale = match DEC {
         DEC_LINEAR => [1.0 / 255.0; 4],
         DEC_SRGB_GATHER => [1.0, 1.0, 1.0, 1.0 / 255.0],
+        DEC_LINEAR16 => [1.0 / 65535.0; 4],
+        DEC_SRGB16 => [1.0, 1.0, 1.0, 1.0 / 65535.0],
         _ => [fix, fix, fix, 1.0 / 255.0],
     };
     K {
         data: p.texels.as_ptr() as *const i32,
-        lut: srgb::srgb8_table().as_ptr(),
+        lut: if DEC == DEC_SRGB16 { srgb::srgb16_table().as_ptr() } else { srgb::srgb8_table().as_ptr() },
         offs: {
             let mut o = [0i32; 32];
             o[..p.offsets.len()].copy_from_slice(&p.offsets);
@@ -275,11 +336,16 @@ unsafe fn make_k<const DEC: u8>(p: &Plan<'_>) -> K {
         wu: p.wrap_u,
         wv: p.wrap_v,
         border_on: p.wrap_u == Wrap::ClampToBorder || p.wrap_v == Wrap::ClampToBorder,
-        last: i!(p.w0 * p.h0 - 1),
+        // BPT 1: the byte offset of the buffer's last 32-bit word (see `texel`).
+        last: if BPT == 1 { i!((p.texels.len() - 4) as i32) } else { i!(p.w0 * p.h0 - 1) },
         border: [0, 1, 2, 3].map(|c| f!(p.border[c] / scale[c])),
         scale,
         planes: if DEC == DEC_SRGB_VBMI { srgb_planes() } else { [_mm512_setzero_si512(); 12] },
-        pick: if DEC == DEC_SRGB_VBMI { pick_indices() } else { [_mm512_setzero_si512(); 6] },
+        pick: match DEC {
+            DEC_SRGB_VBMI => pick_indices(),
+            DEC_LINEAR16 | DEC_SRGB16 => pick16_indices(),
+            _ => [_mm512_setzero_si512(); 6],
+        },
         bias: f!(p.lod.lod_bias),
         min_lod: f!(p.lod.min_lod),
         max_lod: f!(p.lod.max_lod),
@@ -289,7 +355,7 @@ unsafe fn make_k<const DEC: u8>(p: &Plan<'_>) -> K {
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn step<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn step<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     k: &K,
     cl: &Consts,
     uvp: *const [f32; 2],
@@ -307,14 +373,22 @@ unsafe fn step<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
         let (d, frac, two) = choose(k, lambda);
         let a = level(k, d);
         let db = _mm512_min_epi32(_mm512_add_epi32(d, i!(1)), i!(k.q));
-        batch::<BIL, DEC, A, RP>(k, u, v, &a, &a, Some(db), frac, two, cnt)
+        batch::<BIL, DEC, A, RP, BPT>(k, u, v, &a, &a, Some(db), frac, two, cnt)
     } else {
-        batch::<BIL, DEC, A, RP>(k, u, v, &cl.a, &cl.b, None, cl.frac, cl.two, cnt)
+        batch::<BIL, DEC, A, RP, BPT>(k, u, v, &cl.a, &cl.b, None, cl.frac, cl.two, cnt)
     };
-    if A {
+    debug_assert_eq!(c, if BPT == 1 { 1 } else { nch(A) });
+    store::<A, BPT>(px, dst)
+}
+
+/// Write 16 samples: grey (`BPT` 1), RGB or RGBA.
+#[inline(always)]
+unsafe fn store<const A: bool, const BPT: u8>(px: [__m512; 4], dst: *mut f32) {
+    if BPT == 1 {
+        _mm512_storeu_ps(dst, px[0])
+    } else if A {
         store4(px, dst)
     } else {
-        debug_assert_eq!(c, 3);
         store3(px, dst)
     }
 }
@@ -339,6 +413,21 @@ unsafe fn srgb_planes() -> [__m512i; 12] {
         for q in 0..4 {
             r[4 * b + q] = _mm512_loadu_si512(bytes[b][64 * q..].as_ptr() as *const _);
         }
+    }
+    r
+}
+
+/// Word indices (of the two gathers' 64 words) of channel c of texels 0..16
+/// in 16-bit texture texels, at c.
+#[inline(always)]
+unsafe fn pick16_indices() -> [__m512i; 6] {
+    let mut r = [_mm512_setzero_si512(); 6];
+    for (c, e) in r.iter_mut().take(4).enumerate() {
+        let mut w = [0u16; 32];
+        for (t, x) in w.iter_mut().take(16).enumerate() {
+            *x = (4 * t + c) as u16;
+        }
+        *e = _mm512_loadu_si512(w.as_ptr() as *const _);
     }
     r
 }
@@ -567,6 +656,15 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
     let idx = _mm512_add_epi32(row, i);
     let zero = _mm512_setzero_si512();
     let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
+    if BPT == 8 {
+        let mut px = texel16::<DEC, A>(k, idx, active & !b);
+        if k.border_on {
+            for c in 0..nch(A) {
+                px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
+            }
+        }
+        return px;
+    }
     let t = if BPT == 3 {
         // An unaligned word at 3 idx (its spare byte ignored); the last texel of the
         // image from a byte lower, shifted, so no read leaves the buffer.
@@ -590,6 +688,27 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
         for c in 0..nch(A) {
             px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
         }
+    }
+    px
+}
+
+/// 16 texels of a 16-bit texture (four channels, 8 bytes each) by two 64-bit
+/// gathers; each channel's 16 words picked by one two-source word permute.
+#[inline(always)]
+unsafe fn texel16<const DEC: u8, const A: bool>(k: &K, idx: __m512i, m: __mmask16) -> [__m512; 4] {
+    let zero = _mm512_setzero_si512();
+    let base = k.data as *const i64;
+    let g0 = _mm512_mask_i32gather_epi64::<8>(zero, m as u8, _mm512_castsi512_si256(idx), base);
+    let g1 = _mm512_mask_i32gather_epi64::<8>(zero, (m >> 8) as u8, _mm512_extracti64x4_epi64::<1>(idx), base);
+    let mut px = [_mm512_setzero_ps(); 4];
+    for c in 0..nch(A) {
+        let w = _mm512_permutex2var_epi16(g0, k.pick[c], g1);
+        let code = _mm512_cvtepu16_epi32(_mm512_castsi512_si256(w));
+        px[c] = if DEC == DEC_SRGB16 && c < 3 {
+            _mm512_i32gather_ps::<4>(code, k.lut)
+        } else {
+            _mm512_cvtepi32_ps(code)
+        };
     }
     px
 }
@@ -674,7 +793,7 @@ unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, c
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn batch<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn batch<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     k: &K,
     u: __m512,
     v: __m512,
@@ -693,13 +812,13 @@ unsafe fn batch<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
     let two = two & fin;
     cnt.l1 += fin.count_ones() as u64;
     cnt.l2 += two.count_ones() as u64;
-    let mut px = recon::<BIL, DEC, A, RP, 4>(k, la, u, v, fin);
+    let mut px = recon::<BIL, DEC, A, RP, BPT>(k, la, u, v, fin);
     if two != 0 {
         let lb2 = match db {
             Some(d) => level(k, d),
             None => *lb,
         };
-        let pb = recon::<BIL, DEC, A, RP, 4>(k, &lb2, u, v, two);
+        let pb = recon::<BIL, DEC, A, RP, BPT>(k, &lb2, u, v, two);
         let bl = lerp4::<A>(frac, px, pb);
         for c in 0..nch(A) {
             px[c] = _mm512_mask_mov_ps(px[c], two, bl[c]);
@@ -715,23 +834,23 @@ unsafe fn batch<const BIL: bool, const DEC: u8, const A: bool, const RP: bool>(
 // ----------------------------------------------------------------- aniso
 
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx2,fma")]
-unsafe fn aniso_f<const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn aniso_f<const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> (Stats, Option<CostProfile>) {
-    aniso_k::<DEC, A, RP>(p, uv, lod, out)
+    aniso_k::<DEC, A, RP, BPT>(p, uv, lod, out)
 }
 
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx512vbmi,avx2,fma")]
-unsafe fn aniso_vbmi<const A: bool, const RP: bool>(
+unsafe fn aniso_vbmi<const A: bool, const RP: bool, const BPT: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> (Stats, Option<CostProfile>) {
-    aniso_k::<DEC_SRGB_VBMI, A, RP>(p, uv, lod, out)
+    aniso_k::<DEC_SRGB_VBMI, A, RP, BPT>(p, uv, lod, out)
 }
 
 /// The aniso filter (`crate::footprint`, `Kernel::aniso`), 16 samples per
@@ -739,7 +858,7 @@ unsafe fn aniso_vbmi<const A: bool, const RP: bool>(
 /// takes the same probes, levels and weights), then the probes in lock step,
 /// lanes with fewer probes masked off.
 #[inline(always)]
-unsafe fn aniso_k<const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn aniso_k<const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
@@ -749,14 +868,14 @@ unsafe fn aniso_k<const DEC: u8, const A: bool, const RP: bool>(
     let c = p.channels;
     debug_assert_eq!(out.len(), n * c);
     debug_assert!(p.offsets.len() <= 32 && p.mode == MipMode::Linear);
-    let k = make_k::<DEC>(p);
+    let k = make_k::<DEC, BPT>(p);
     let (amax, dens) = p.aniso.expect("aniso plan");
     let mut cnt = Counts { aniso: true, profile: p.profile.then(CostProfile::default), ..Default::default() };
     let LodSrc::Derivs { dx: dxs, dy: dys } = lod else { unreachable!("aniso runs SIMD with derivatives only") };
     let full = n / L * L;
     let mut s = 0;
     while s < full {
-        step_aniso::<DEC, A, RP>(
+        step_aniso::<DEC, A, RP, BPT>(
             &k,
             amax,
             dens,
@@ -778,7 +897,7 @@ unsafe fn aniso_k<const DEC: u8, const A: bool, const RP: bool>(
         tdx[..m].copy_from_slice(&dxs[full..]);
         tdy[..m].copy_from_slice(&dys[full..]);
         let mut tout = [0.0f32; L * 4];
-        step_aniso::<DEC, A, RP>(&k, amax, dens, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), m, &mut cnt);
+        step_aniso::<DEC, A, RP, BPT>(&k, amax, dens, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), m, &mut cnt);
         out[full * c..].copy_from_slice(&tout[..m * c]);
     }
     let st = cnt.stats(n, true);
@@ -787,7 +906,7 @@ unsafe fn aniso_k<const DEC: u8, const A: bool, const RP: bool>(
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
+unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     k: &K,
     amax: u32,
     dens: f32,
@@ -900,10 +1019,10 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
         let vv = _mm512_mask_add_ps(v0, !single, v0, _mm512_mul_ps(t, majv));
         let uu = _mm512_maskz_mov_ps(active, reduce(wu, uu));
         let vv = _mm512_maskz_mov_ps(active, reduce(wv, vv));
-        let mut px = recon::<true, DEC, A, RP, 4>(k, &la, uu, vv, active);
+        let mut px = recon::<true, DEC, A, RP, BPT>(k, &la, uu, vv, active);
         let t2 = active & two;
         if t2 != 0 {
-            let pb = recon::<true, DEC, A, RP, 4>(k, &lb, uu, vv, t2);
+            let pb = recon::<true, DEC, A, RP, BPT>(k, &lb, uu, vv, t2);
             let bl = lerp4::<A>(frac, px, pb);
             for c in 0..nch(A) {
                 px[c] = _mm512_mask_mov_ps(px[c], t2, bl[c]);
@@ -935,11 +1054,7 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool>(
         let x = if k.scale[c] == 1.0 { acc[c] } else { _mm512_mul_ps(acc[c], f!(k.scale[c])) };
         acc[c] = _mm512_maskz_mov_ps(fin, x);
     }
-    if A {
-        store4(acc, dst)
-    } else {
-        store3(acc, dst)
-    }
+    store::<A, BPT>(acc, dst)
 }
 
 // ------------------------------------------------- direct bilinear warp
@@ -1050,14 +1165,11 @@ unsafe fn direct_setup<const DEC: u8, const A: bool, const C: usize, const BPT: 
         bilinear: true,
         srgb: d.srgb,
         channels: nch(A),
+        bits16: false,
         aniso: None,
         profile: false,
     };
-    let mut k = make_k::<DEC>(&plan);
-    if BPT == 1 {
-        // The byte offset of the image's last 32-bit word (see `texel`).
-        k.last = i!((d.data.len() - 4) as i32);
-    }
+    let k = make_k::<DEC, BPT>(&plan);
     let lv = level(&k, _mm512_setzero_si512());
     let mut pick = [0u8; 64];
     for (e, p) in pick.iter_mut().enumerate() {

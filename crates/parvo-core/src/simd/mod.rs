@@ -46,7 +46,8 @@ pub(crate) static NO_VBMI: std::sync::atomic::AtomicBool = std::sync::atomic::At
 
 /// Everything a kernel needs to know about one sample call.
 pub(crate) struct Plan<'a> {
-    /// The whole pyramid, one little-endian RGBA word per texel.
+    /// The whole pyramid, one little-endian RGBA word per texel (one byte for
+    /// grey; four little-endian 16-bit channels where `bits16`).
     pub texels: &'a [u8],
     /// First texel of each level.
     pub offsets: Vec<i32>,
@@ -64,8 +65,10 @@ pub(crate) struct Plan<'a> {
     pub bilinear: bool,
     /// Channels 0..3 are sRGB-encoded (alpha never is).
     pub srgb: bool,
-    /// Output channels per sample: 3 or 4.
+    /// Output channels per sample: 1 (grey), 3 or 4.
     pub channels: usize,
+    /// 16-bit channels (AVX-512 only).
+    pub bits16: bool,
     /// The aniso filter (trilinear probes; AVX-512 and AVX2): max_aniso and probe_density.
     pub aniso: Option<(u32, f32)>,
     /// Record every sample's counters (aniso: per lane; the GL filters derive
