@@ -332,10 +332,8 @@ class Texture:
         The footprint filters use the whole Jacobian J = [duv_dx duv_dy] (in
         texels):
 
-        * ``aniso``: the EXT_texture_filter_anisotropic scheme. Px, Py =
-          |duv_dx|, |duv_dy|; N = min(ceil(Pmax / max(Pmin, 1)), max_aniso)
-          (a minor axis under one texel counts as one: no probes closer than a
-          texel, one bilinear probe where Pmax <= 1, as GL magnifies); N
+        * ``aniso``: the EXT_texture_filter_anisotropic reference. Px, Py =
+          |duv_dx|, |duv_dy|; N = min(ceil(Pmax / Pmin), max_aniso); N
           trilinear probes at lambda' = log2(Pmax / N) + lod_bias (clamped),
           at offsets (i / (N + 1) - 1/2) times the major derivative, averaged.
           With ``probe_density`` d > 1 (and max_aniso > 1), the dense scheme:

@@ -91,8 +91,7 @@ def aniso_spec(levels, uv, duv_dx, duv_dy, max_aniso=16, bias=0.0, wrap=("repeat
     """EXT_texture_filter_anisotropic, from the extension's text: Px = |d/dx|,
     Py = |d/dy| in texels, N = min(ceil(Pmax / Pmin), maxAniso),
     lambda' = log2(Pmax / N), and N trilinear probes at
-    (u, v) + (i / (N + 1) - 1/2) (the major derivative), i = 1..N, averaged;
-    with parvo's one change: Pmin counts as at least one texel."""
+    (u, v) + (i / (N + 1) - 1/2) (the major derivative), i = 1..N, averaged."""
     h, w = levels[0].shape[:2]
     uv = np.asarray(uv, np.float64)
     dx = np.asarray(duv_dx, np.float64)
@@ -104,7 +103,7 @@ def aniso_spec(levels, uv, duv_dx, duv_dy, max_aniso=16, bias=0.0, wrap=("repeat
         xmaj = px[k] >= py[k]
         pmax, pmin = (px[k], py[k]) if xmaj else (py[k], px[k])
         major = dx[k] if xmaj else dy[k]
-        n = int(min(np.ceil(pmax / max(pmin, 1.0)), max_aniso))
+        n = max_aniso if pmin == 0 else int(min(np.ceil(pmax / pmin), max_aniso))
         lam = np.log2(pmax / n) + bias
         acc = 0.0
         for i in range(1, n + 1):

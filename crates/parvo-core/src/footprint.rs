@@ -340,17 +340,10 @@ impl<F: Fetch> Kernel<'_, F> {
     }
 
     /// EXT_texture_filter_anisotropic: Px, Py = |dx|, |dy| in texels,
-    /// N = min(ceil(Pmax / max(Pmin, 1)), max_aniso), lambda' = log2(Pmax / N)
-    /// (+ bias, clamps), N trilinear probes at (i / (N + 1) - 1/2) times the
-    /// major derivative, i = 1..N, averaged. The spec's scheme, also for
-    /// near-isotropic footprints (ratio 1.01 gives N = 2 on a level one finer),
-    /// except that a minor axis shorter than a texel counts as one texel: the
-    /// spec's ceil(Pmax / Pmin) then spaces probes closer than a texel on level
-    /// 0, where each bilinear probe already spans one (Pmax 1.5, Pmin 0.3: 5
-    /// probes 0.25 texel apart; here 2, 0.5 apart), and a footprint within one
-    /// texel (Pmax <= 1) takes one bilinear probe, GL's magnification filter.
-    /// On the bench/warp.py facade this takes 1.66 probes per pixel instead
-    /// of 2.85 at the same PSNR against the supersampled truth.
+    /// N = min(ceil(Pmax / Pmin), max_aniso), lambda' = log2(Pmax / N) (+ bias,
+    /// clamps), N trilinear probes at (i / (N + 1) - 1/2) times the major
+    /// derivative, i = 1..N, averaged. This is the spec scheme exactly, also for
+    /// near-isotropic footprints (ratio 1.01 gives N = 2 on a level one finer).
     ///
     /// With `probe_density` d > 1 (and max_aniso > 1), parvo's dense scheme
     /// ([`dense_plan`]): the probe line follows the true footprint (the
@@ -384,16 +377,17 @@ impl<F: Fetch> Kernel<'_, F> {
         let py2 = bx * bx + by * by;
         let (pmax2, pmin2, major) = if px2 >= py2 { (px2, py2, dx) } else { (py2, px2, dy) };
         // lambda non-finite: zero, NaN or infinite (or overflowing) derivatives: one probe.
-        // Pmin counted as at least one texel: probes no closer than a texel.
         let n = if !lam.is_finite() {
             1
-        } else {
-            let r = (pmax2 / pmin2.max(1.0)).sqrt();
+        } else if pmin2 > 0.0 {
+            let r = (pmax2 / pmin2).sqrt();
             if r >= amax as f32 {
                 amax
             } else {
                 (r.ceil() as u32).clamp(1, amax)
             }
+        } else {
+            amax
         };
         let base = if n == 1 { lam } else { lam - fast_log2(n as f32) };
         let lp = self.s.lod.apply(base);

@@ -647,12 +647,13 @@ unsafe fn step_aniso<const SRGB: bool, const A: bool>(
     let pmin2 = _mm256_blendv_ps(px2, py2, xm);
     let maju = _mm256_blendv_ps(dyu, dxu, xm);
     let majv = _mm256_blendv_ps(dyv, dxv, xm);
-    // N = min(ceil(Pmax / max(Pmin, 1)), max_aniso); 1 where lambda is not finite.
+    // N = min(ceil(Pmax / Pmin), max_aniso); 1 where lambda is not finite.
     let af = f!(amax as f32);
     let one = f!(1.0);
-    let r = _mm256_sqrt_ps(_mm256_div_ps(pmax2, _mm256_max_ps(pmin2, one)));
+    let r = _mm256_sqrt_ps(_mm256_div_ps(pmax2, pmin2));
     let nr = _mm256_min_ps(_mm256_max_ps(_mm256_ceil_ps(r), one), af);
-    let nf = _mm256_blendv_ps(nr, af, _mm256_cmp_ps::<_CMP_GE_OQ>(r, af));
+    let nr = _mm256_blendv_ps(nr, af, _mm256_cmp_ps::<_CMP_GE_OQ>(r, af));
+    let nf = _mm256_blendv_ps(af, nr, _mm256_cmp_ps::<_CMP_GT_OQ>(pmin2, zero));
     let lamfin = _mm256_cmp_ps::<_CMP_LT_OQ>(abs(lam), inf);
     let nf = _mm256_blendv_ps(one, nf, lamfin);
     let n1 = _mm256_cmp_ps::<_CMP_EQ_OQ>(nf, one);
