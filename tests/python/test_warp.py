@@ -425,8 +425,8 @@ def test_grey_warps_as_one_channel_of_rgb(rng, filter, srgb):
 @pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
 @pytest.mark.parametrize("channels", [3, 4])
 def test_uint16_warps_as_float32(rng, filter, channels):
-    # The same values as uint16 (8-byte texels, their own kernel) and as float32 (the scalar
-    # sampler): within float rounding and uint16's half-LSB output rounding.
+    # The same values as uint16 (8-byte texels, two 64-bit gathers) and as float32 (16-byte
+    # texels, a gather per channel): within float rounding and uint16's half-LSB output rounding.
     img = rng.integers(0, 65536, (120, 160, channels), dtype=np.uint16)
     H = np.array([[0.35, 0.05, 4.0], [0.02, 0.5, 1.0], [2.5e-3, 1e-3, 1.0]])
     a = parvo.warp_perspective(img, H, (75, 100), filter=filter)

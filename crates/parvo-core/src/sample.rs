@@ -650,7 +650,8 @@ impl Texture {
 
     /// The backend that [`Texture::sample_with`] runs for this texture, sampler
     /// and request on this CPU: a SIMD kernel for 8-bit textures stored four
-    /// channels per texel (RGB8, RGBA8; on AVX-512 also grey, RGB16 and RGBA16) with the GL filters (nearest or
+    /// channels per texel (RGB8, RGBA8; on AVX-512 also grey, and RGB / RGBA
+    /// 16-bit and float) with the GL filters (nearest or
     /// bilinear reconstruction, every mip mode) and aniso (AVX-512 and AVX2; with
     /// per-sample derivatives; without them aniso is trilinear and runs the
     /// scalar reference); the scalar reference otherwise (the cubics and the
@@ -674,9 +675,10 @@ impl Texture {
         let format = match self.texels() {
             // Grey (one byte per texel) on AVX-512, whose 1-byte fetch reads 32-bit words: at least one.
             Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && avx512 && total >= 4),
-            // RGB16 and RGBA16 (8-byte texels) on AVX-512.
+            // RGB16 and RGBA16 (8-byte texels), RGB and RGBA float (16-byte texels) on AVX-512.
             Texels::U16(_) => self.stored_channels() == 4 && avx512,
-            Texels::F32(_) => false,
+            // (Float gathers index scalars, 4 per texel: 32-bit indices up to 4 x total.)
+            Texels::F32(_) => self.stored_channels() == 4 && avx512 && total < 1 << 29,
         };
         format
             && (sampler.filter.footprint() == Footprint::Lambda || sampler.filter == Filter::Aniso)
@@ -757,7 +759,8 @@ impl Texture {
                 Texels::U8(d) => Some(&d[..]),
                 // SAFETY: any u16 slice is a valid byte slice of twice the length.
                 Texels::U16(d) => Some(unsafe { std::slice::from_raw_parts(d.as_ptr() as *const u8, d.len() * 2) }),
-                Texels::F32(_) => None,
+                // SAFETY: likewise for f32 (four bytes each, any bit pattern is a valid byte).
+                Texels::F32(d) => Some(unsafe { std::slice::from_raw_parts(d.as_ptr() as *const u8, d.len() * 4) }),
             };
             if let Some(d) = bytes {
                 let q = (self.level_count() - 1) as u32;
@@ -792,7 +795,11 @@ impl Texture {
                     bilinear,
                     srgb: self.srgb(),
                     channels: c,
-                    bits16: matches!(self.texels(), Texels::U16(_)),
+                    scalar: match self.texels() {
+                        Texels::U8(_) => crate::simd::Scalar::U8,
+                        Texels::U16(_) => crate::simd::Scalar::U16,
+                        Texels::F32(_) => crate::simd::Scalar::F32,
+                    },
                     aniso: aniso.then_some((sampler.max_aniso, sampler.probe_density)),
                     profile: R::ON,
                 };

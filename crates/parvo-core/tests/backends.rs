@@ -243,14 +243,21 @@ fn other_formats_fall_back_and_agree() {
 }
 
 #[test]
-fn sixteen_bit_kernels_agree() {
-    // RGB16 / RGBA16 (8-byte texels, two 64-bit gathers per 16 texels) on AVX-512.
+fn sixteen_bit_and_float_kernels_agree() {
+    // RGB16 / RGBA16 (8-byte texels, two 64-bit gathers per 16 texels) and RGB / RGBA float
+    // (16-byte texels, a gather per channel) on AVX-512.
     let mut r = Rng(0x16b1_7e57);
     for (w, h) in [(64u32, 64u32), (37, 23), (1, 16), (1, 1), (200, 96)] {
-        for channels in [3u32, 4] {
+        for (channels, float) in [(3u32, false), (4, false), (3, true), (4, true)] {
             for srgb in [false, true] {
-                let data: Vec<u16> = (0..w * h * channels).map(|_| r.next() as u16).collect();
-                let tex = Texture::from_u16(&data, w, h, channels, TextureOptions { srgb, ..Default::default() }).unwrap();
+                let o = TextureOptions { srgb, ..Default::default() };
+                let tex = if float {
+                    let data: Vec<f32> = (0..w * h * channels).map(|_| r.f()).collect();
+                    Texture::from_f32(&data, w, h, channels, o).unwrap()
+                } else {
+                    let data: Vec<u16> = (0..w * h * channels).map(|_| r.next() as u16).collect();
+                    Texture::from_u16(&data, w, h, channels, o).unwrap()
+                };
                 for be in simd_backends() {
                     let want = if be == Backend::Avx512 { be } else { Backend::Scalar };
                     assert_eq!(tex.resolve_backend(&Sampler::default(), be), want);
@@ -261,7 +268,7 @@ fn sixteen_bit_kernels_agree() {
                     let n = [7usize, 100, 4133][r.below(3)];
                     let uv = coords(&mut r, n, w, h);
                     let (dx, dy) = derivs(&mut r, n, w, h);
-                    let what = format!("u16 {w}x{h}x{channels} srgb={srgb} {filter}");
+                    let what = format!("float={float} {w}x{h}x{channels} srgb={srgb} {filter}");
                     compare(&tex, &s, &uv, Lod::Base, &format!("{what} base"));
                     compare(&tex, &s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, &format!("{what} derivs"));
                     for l in [0.0, 1.25, 40.0, r.range(0.0, 8.0)] {

@@ -103,8 +103,8 @@ pub(super) unsafe fn chunk(
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> (Stats, Option<CostProfile>) {
-    if p.bits16 {
-        return chunk16(p, uv, lod, out);
+    if p.scalar != super::Scalar::U8 {
+        return chunk_wide(p, uv, lod, out);
     }
     let dec = if !p.srgb {
         DEC_LINEAR
@@ -163,12 +163,16 @@ pub(super) unsafe fn chunk(
     (st, None)
 }
 
-/// [`chunk`] for 16-bit textures stored four channels per texel (8 bytes).
-unsafe fn chunk16(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> (Stats, Option<CostProfile>) {
+/// [`chunk`] for 16-bit (8-byte texels) and float (16-byte texels) textures
+/// stored four channels per texel.
+unsafe fn chunk_wide(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> (Stats, Option<CostProfile>) {
     let rp = p.wrap_u == Wrap::Repeat && p.wrap_v == Wrap::Repeat && pow2(p);
+    let f32s = p.scalar == super::Scalar::F32;
     macro_rules! go {
         ($bil:literal, $a:literal, $rp:literal) => {
-            if p.srgb {
+            if f32s {
+                chunk_f::<$bil, DEC_F32, $a, $rp, 16>(p, uv, lod, out)
+            } else if p.srgb {
                 chunk_f::<$bil, DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out)
             } else {
                 chunk_f::<$bil, DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out)
@@ -178,7 +182,9 @@ unsafe fn chunk16(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32
     if p.aniso.is_some() {
         macro_rules! an {
             ($a:literal, $rp:literal) => {
-                if p.srgb {
+                if f32s {
+                    aniso_f::<DEC_F32, $a, $rp, 16>(p, uv, lod, out)
+                } else if p.srgb {
                     aniso_f::<DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out)
                 } else {
                     aniso_f::<DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out)
@@ -218,6 +224,8 @@ const DEC_SRGB_GATHER: u8 = 1;
 /// channels through the 16-bit sRGB table by gathers.
 const DEC_LINEAR16: u8 = 3;
 const DEC_SRGB16: u8 = 4;
+/// Float textures (16-byte texels): the values as they are (sRGB decoded when built).
+const DEC_F32: u8 = 5;
 const DEC_SRGB_VBMI: u8 = 2;
 
 /// The sRGB table as 23-bit fixed point (1.0 = 2^23), which keeps every entry
@@ -317,6 +325,7 @@ unsafe fn make_k<const DEC: u8, const BPT: u8>(p: &Plan<'_>) -> K {
         DEC_SRGB_GATHER => [1.0, 1.0, 1.0, 1.0 / 255.0],
         DEC_LINEAR16 => [1.0 / 65535.0; 4],
         DEC_SRGB16 => [1.0, 1.0, 1.0, 1.0 / 65535.0],
+        DEC_F32 => [1.0; 4],
         _ => [fix, fix, fix, 1.0 / 255.0],
     };
     K {
@@ -656,8 +665,8 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
     let idx = _mm512_add_epi32(row, i);
     let zero = _mm512_setzero_si512();
     let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
-    if BPT == 8 {
-        let mut px = texel16::<DEC, A>(k, idx, active & !b);
+    if BPT == 8 || BPT == 16 {
+        let mut px = if BPT == 8 { texel16::<DEC, A>(k, idx, active & !b) } else { texelf::<A>(k, idx, active & !b) };
         if k.border_on {
             for c in 0..nch(A) {
                 px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
@@ -709,6 +718,18 @@ unsafe fn texel16<const DEC: u8, const A: bool>(k: &K, idx: __m512i, m: __mmask1
         } else {
             _mm512_cvtepi32_ps(code)
         };
+    }
+    px
+}
+
+/// 16 texels of a float texture (four channels, 16 bytes each): one gather per channel.
+#[inline(always)]
+unsafe fn texelf<const A: bool>(k: &K, idx: __m512i, m: __mmask16) -> [__m512; 4] {
+    let base = k.data as *const f32;
+    let i4 = _mm512_slli_epi32::<2>(idx);
+    let mut px = [_mm512_setzero_ps(); 4];
+    for (c, p) in px.iter_mut().enumerate().take(nch(A)) {
+        *p = _mm512_mask_i32gather_ps::<4>(_mm512_setzero_ps(), m, _mm512_add_epi32(i4, i!(c as i32)), base);
     }
     px
 }
@@ -1167,7 +1188,7 @@ unsafe fn direct_setup<const DEC: u8, const A: bool, const C: usize, const BPT: 
         bilinear: true,
         srgb: d.srgb,
         channels: nch(A),
-        bits16: false,
+        scalar: super::Scalar::U8,
         aniso: None,
         profile: false,
     };

@@ -47,7 +47,7 @@ pub(crate) static NO_VBMI: std::sync::atomic::AtomicBool = std::sync::atomic::At
 /// Everything a kernel needs to know about one sample call.
 pub(crate) struct Plan<'a> {
     /// The whole pyramid, one little-endian RGBA word per texel (one byte for
-    /// grey; four little-endian 16-bit channels where `bits16`).
+    /// grey); four little-endian 16-bit or 32-bit float channels per `scalar`.
     pub texels: &'a [u8],
     /// First texel of each level.
     pub offsets: Vec<i32>,
@@ -67,13 +67,21 @@ pub(crate) struct Plan<'a> {
     pub srgb: bool,
     /// Output channels per sample: 1 (grey), 3 or 4.
     pub channels: usize,
-    /// 16-bit channels (AVX-512 only).
-    pub bits16: bool,
+    /// The channels' scalar type (16-bit and float: AVX-512 only).
+    pub scalar: Scalar,
     /// The aniso filter (trilinear probes; AVX-512 and AVX2): max_aniso and probe_density.
     pub aniso: Option<(u32, f32)>,
     /// Record every sample's counters (aniso: per lane; the GL filters derive
     /// theirs from the totals).
     pub profile: bool,
+}
+
+/// A texel channel's type in [`Plan::texels`].
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum Scalar {
+    U8,
+    U16,
+    F32,
 }
 
 /// Where the level choice comes from.
