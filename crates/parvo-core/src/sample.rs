@@ -650,8 +650,8 @@ impl Texture {
 
     /// The backend that [`Texture::sample_with`] runs for this texture, sampler
     /// and request on this CPU: a SIMD kernel for 8-bit textures stored four
-    /// channels per texel (RGB8, RGBA8; on AVX-512 also grey, and RGB / RGBA
-    /// 16-bit and float) with the GL filters (nearest or
+    /// channels per texel (RGB8, RGBA8), grey 8-bit, and RGB / RGBA 16-bit and
+    /// float, with the GL filters (nearest or
     /// bilinear reconstruction, every mip mode) and aniso (AVX-512 and AVX2; with
     /// per-sample derivatives; without them aniso is trilinear and runs the
     /// scalar reference); the scalar reference otherwise (the cubics and the
@@ -662,23 +662,22 @@ impl Texture {
             b => b,
         };
         let b = crate::simd::cpu_backend(req);
-        if b == Backend::Scalar || !self.simd_supported(sampler, b) {
+        if b == Backend::Scalar || !self.simd_supported(sampler) {
             Backend::Scalar
         } else {
             b
         }
     }
 
-    fn simd_supported(&self, sampler: &Sampler, b: Backend) -> bool {
+    fn simd_supported(&self, sampler: &Sampler) -> bool {
         let total = self.levels().last().map(|l| l.offset as u64 + l.width as u64 * l.height as u64).unwrap_or(0);
-        let avx512 = b == Backend::Avx512;
         let format = match self.texels() {
-            // Grey (one byte per texel) on AVX-512, whose 1-byte fetch reads 32-bit words: at least one.
-            Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && avx512 && total >= 4),
-            // RGB16 and RGBA16 (8-byte texels), RGB and RGBA float (16-byte texels) on AVX-512.
-            Texels::U16(_) => self.stored_channels() == 4 && avx512,
-            // (Float gathers index scalars, 4 per texel: 32-bit indices up to 4 x total.)
-            Texels::F32(_) => self.stored_channels() == 4 && avx512 && total < 1 << 29,
+            // Grey (one byte per texel): the 1-byte fetch reads 32-bit words, so at least one.
+            Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && total >= 4),
+            // RGB16 and RGBA16 (8-byte texels; AVX2 gathers their 32-bit halves: indices up to 2 x total).
+            Texels::U16(_) => self.stored_channels() == 4 && total < 1 << 30,
+            // Float RGB and RGBA (16-byte texels, gathered per channel: indices up to 4 x total).
+            Texels::F32(_) => self.stored_channels() == 4 && total < 1 << 29,
         };
         format
             && (sampler.filter.footprint() == Footprint::Lambda || sampler.filter == Filter::Aniso)

@@ -140,16 +140,18 @@ fn simd_kernels_run_where_expected() {
     // Formats and filters without a kernel run the reference.
     let bicubic = Sampler::new(Filter::Bicubic, Wrap::Repeat);
     assert_eq!(t.resolve_backend(&bicubic, Backend::Avx2), Backend::Scalar);
-    // Grey has a kernel on AVX-512 only (its 1-byte fetch), and only from 4 bytes of texels.
+    // Grey has kernels (the 1-byte fetch reads 32-bit words: from 4 bytes of texels on),
+    // and so have RGB(A) 16-bit and float; grey+alpha and 2-channel formats do not.
     let grey = Texture::from_u8(&[0; 4], 2, 2, 1, TextureOptions::default()).unwrap();
-    assert_eq!(grey.resolve_backend(&s, Backend::Avx2), Backend::Scalar);
-    if simd_backends().contains(&Backend::Avx512) {
-        assert_eq!(grey.resolve_backend(&s, Backend::Avx512), Backend::Avx512);
-        let tiny = Texture::from_u8(&[0; 2], 2, 1, 1, TextureOptions::default()).unwrap();
-        assert_eq!(tiny.resolve_backend(&s, Backend::Avx512), Backend::Scalar);
-    }
+    let tiny = Texture::from_u8(&[0; 2], 2, 1, 1, TextureOptions::default()).unwrap();
     let f = Texture::from_f32(&[0.0; 16], 2, 2, 4, TextureOptions::default()).unwrap();
-    assert_eq!(f.resolve_backend(&s, Backend::Avx2), Backend::Scalar);
+    let ga = Texture::from_u8(&[0; 8], 2, 2, 2, TextureOptions::default()).unwrap();
+    for be in simd_backends() {
+        assert_eq!(grey.resolve_backend(&s, be), be);
+        assert_eq!(f.resolve_backend(&s, be), be);
+        assert_eq!(tiny.resolve_backend(&s, be), Backend::Scalar);
+        assert_eq!(ga.resolve_backend(&s, be), Backend::Scalar);
+    }
 }
 
 #[test]
@@ -244,8 +246,8 @@ fn other_formats_fall_back_and_agree() {
 
 #[test]
 fn sixteen_bit_and_float_kernels_agree() {
-    // RGB16 / RGBA16 (8-byte texels, two 64-bit gathers per 16 texels) and RGB / RGBA float
-    // (16-byte texels, a gather per channel) on AVX-512.
+    // RGB16 / RGBA16 (8-byte texels: AVX-512 gathers them whole, AVX2 by halves) and RGB /
+    // RGBA float (16-byte texels, a gather per channel) on both SIMD backends.
     let mut r = Rng(0x16b1_7e57);
     for (w, h) in [(64u32, 64u32), (37, 23), (1, 16), (1, 1), (200, 96)] {
         for (channels, float) in [(3u32, false), (4, false), (3, true), (4, true)] {
@@ -259,8 +261,7 @@ fn sixteen_bit_and_float_kernels_agree() {
                     Texture::from_u16(&data, w, h, channels, o).unwrap()
                 };
                 for be in simd_backends() {
-                    let want = if be == Backend::Avx512 { be } else { Backend::Scalar };
-                    assert_eq!(tex.resolve_backend(&Sampler::default(), be), want);
+                    assert_eq!(tex.resolve_backend(&Sampler::default(), be), be);
                 }
                 for filter in Filter::ALL {
                     let mut s = sampler(&mut r, filter);
@@ -295,10 +296,9 @@ fn aniso_kernels_agree_on_every_max_aniso_and_density() {
                 let uv = coords(&mut r, n, w, h);
                 let (dx, dy) = derivs(&mut r, n, w, h);
                 let lod = Lod::Derivatives { duv_dx: &dx, duv_dy: &dy };
-                // Both SIMD backends have an aniso kernel (no silent scalar fallback); grey AVX-512 only.
+                // Both SIMD backends have an aniso kernel (no silent scalar fallback).
                 for be in simd_backends() {
-                    let want = if channels == 1 && be != Backend::Avx512 { Backend::Scalar } else { be };
-                    assert_eq!(tex.resolve_backend(&s, be), want);
+                    assert_eq!(tex.resolve_backend(&s, be), be);
                 }
                 compare(&tex, &s, &uv, lod, &format!("aniso {w}x{h} max_aniso {ma} density {d}"));
                 // The per-sample profiles too.

@@ -29,6 +29,8 @@ struct Lv {
 /// Per-call constants.
 struct K {
     data: *const i32,
+    /// Grey: the byte offset of the buffer's last 32-bit word (see `texel`).
+    last: __m256i,
     lut: *const f32,
     offsets: *const i32,
     /// First texel of levels 0..8 and 8..16, where there are at most 16 levels
@@ -82,20 +84,46 @@ macro_rules! i {
 /// The CPU must have AVX2 and FMA; `p` must describe `p.texels` truthfully.
 #[target_feature(enable = "avx2,fma")]
 pub(super) unsafe fn chunk(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> Stats {
-    match (p.bilinear, p.srgb, p.channels == 4) {
-        (false, false, false) => chunk_k::<false, false, false>(p, uv, lod, out),
-        (false, true, false) => chunk_k::<false, true, false>(p, uv, lod, out),
-        (true, false, false) => chunk_k::<true, false, false>(p, uv, lod, out),
-        (true, true, false) => chunk_k::<true, true, false>(p, uv, lod, out),
-        (false, false, true) => chunk_k::<false, false, true>(p, uv, lod, out),
-        (false, true, true) => chunk_k::<false, true, true>(p, uv, lod, out),
-        (true, false, true) => chunk_k::<true, false, true>(p, uv, lod, out),
-        (true, true, true) => chunk_k::<true, true, true>(p, uv, lod, out),
+    macro_rules! go {
+        ($f:expr) => {
+            match (p.bilinear, p.srgb && $f != F_F32, p.channels == 4) {
+                (false, false, false) => chunk_k::<false, false, false, { $f }>(p, uv, lod, out),
+                (false, true, false) => chunk_k::<false, true, false, { $f }>(p, uv, lod, out),
+                (true, false, false) => chunk_k::<true, false, false, { $f }>(p, uv, lod, out),
+                (true, true, false) => chunk_k::<true, true, false, { $f }>(p, uv, lod, out),
+                (false, false, true) => chunk_k::<false, false, true, { $f }>(p, uv, lod, out),
+                (false, true, true) => chunk_k::<false, true, true, { $f }>(p, uv, lod, out),
+                (true, false, true) => chunk_k::<true, false, true, { $f }>(p, uv, lod, out),
+                (true, true, true) => chunk_k::<true, true, true, { $f }>(p, uv, lod, out),
+            }
+        };
+    }
+    match format(p) {
+        F_GREY8 => go!(F_GREY8),
+        F_RGBA16 => go!(F_RGBA16),
+        F_F32 => go!(F_F32),
+        _ => go!(F_RGBA8),
+    }
+}
+
+/// How texels are stored: RGBA8 words, grey bytes, RGBA16 (two words) or
+/// RGBA float (four words).
+const F_RGBA8: u8 = 0;
+const F_GREY8: u8 = 1;
+const F_RGBA16: u8 = 2;
+const F_F32: u8 = 3;
+
+fn format(p: &Plan<'_>) -> u8 {
+    match (p.scalar, p.channels) {
+        (super::Scalar::U8, 1) => F_GREY8,
+        (super::Scalar::U8, _) => F_RGBA8,
+        (super::Scalar::U16, _) => F_RGBA16,
+        (super::Scalar::F32, _) => F_F32,
     }
 }
 
 #[target_feature(enable = "avx2,fma")]
-unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
+unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
@@ -104,7 +132,7 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
     let n = uv.len();
     let c = p.channels;
     debug_assert_eq!(out.len(), n * c);
-    let k = make_k::<SRGB>(p);
+    let k = make_k::<SRGB, F>(p);
     let mut cnt = Counts::default();
     // A constant level choice is decided once, by the scalar rule itself.
     let (cd, cfrac, ctwo) = match lod {
@@ -126,7 +154,7 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
     let full = n / L * L;
     let mut s = 0;
     while s < full {
-        step::<BIL, SRGB, A>(
+        step::<BIL, SRGB, A, F>(
             &k,
             &cl,
             uv.as_ptr().add(s),
@@ -147,7 +175,7 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
         tdx[..m].copy_from_slice(&dxs[full..]);
         tdy[..m].copy_from_slice(&dys[full..]);
         let mut tout = [0.0f32; L * 4];
-        step::<BIL, SRGB, A>(&k, &cl, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, &mut cnt);
+        step::<BIL, SRGB, A, F>(&k, &cl, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, &mut cnt);
         out[full * c..].copy_from_slice(&tout[..m * c]);
     }
     cnt.stats(n, BIL)
@@ -155,11 +183,17 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool>(
 
 /// The per-call constants of a plan.
 #[inline(always)]
-unsafe fn make_k<const SRGB: bool>(p: &Plan<'_>) -> K {
-    let scale = if SRGB { [1.0, 1.0, 1.0, 1.0 / 255.0] } else { [1.0 / 255.0; 4] };
+unsafe fn make_k<const SRGB: bool, const F: u8>(p: &Plan<'_>) -> K {
+    let full = match F {
+        F_RGBA16 => 65535.0,
+        F_F32 => 1.0,
+        _ => 255.0,
+    };
+    let scale = if SRGB { [1.0, 1.0, 1.0, 1.0 / full] } else { [1.0 / full; 4] };
     K {
         data: p.texels.as_ptr() as *const i32,
-        lut: srgb::srgb8_table().as_ptr(),
+        lut: if F == F_RGBA16 { srgb::srgb16_table().as_ptr() } else { srgb::srgb8_table().as_ptr() },
+        last: i!(if F == F_GREY8 { p.texels.len() as i32 - 4 } else { 0 }),
         offsets: p.offsets.as_ptr(),
         offs: (p.offsets.len() <= 16).then(|| {
             let mut o = [0i32; 16];
@@ -196,7 +230,7 @@ struct Consts {
 /// One step of 8 samples: load, level choice, filter, store.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn step<const BIL: bool, const SRGB: bool, const A: bool>(
+unsafe fn step<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>(
     k: &K,
     cl: &Consts,
     uvp: *const [f32; 2],
@@ -214,9 +248,9 @@ unsafe fn step<const BIL: bool, const SRGB: bool, const A: bool>(
         let (d, frac, two) = choose(k, lambda);
         let a = level(k, d);
         let db = _mm256_min_epi32(_mm256_add_epi32(d, i!(1)), i!(k.q));
-        batch::<BIL, SRGB, A>(k, u, v, &a, &a, Some(db), frac, two, cnt)
+        batch::<BIL, SRGB, A, F>(k, u, v, &a, &a, Some(db), frac, two, cnt)
     } else {
-        batch::<BIL, SRGB, A>(k, u, v, &cl.a, &cl.b, None, cl.frac, cl.two, cnt)
+        batch::<BIL, SRGB, A, F>(k, u, v, &cl.a, &cl.b, None, cl.frac, cl.two, cnt)
     };
     store(px, dst, c);
 }
@@ -234,9 +268,12 @@ unsafe fn load2(p: *const [f32; 2]) -> (__m256, __m256) {
     (x, y)
 }
 
-/// Write 8 samples of `c` (3 or 4) channels, exactly 8 c floats.
+/// Write 8 samples of `c` (1, 3 or 4) channels, exactly 8 c floats.
 #[inline(always)]
 unsafe fn store(px: [__m256; 4], dst: *mut f32, c: usize) {
+    if c == 1 {
+        return _mm256_storeu_ps(dst, px[0]);
+    }
     let t0 = _mm256_unpacklo_ps(px[0], px[1]); // r0 g0 r1 g1 | r4 g4 r5 g5
     let t1 = _mm256_unpackhi_ps(px[0], px[1]); // r2 g2 r3 g3 | r6 g6 r7 g7
     let t2 = _mm256_unpacklo_ps(px[2], px[3]);
@@ -403,7 +440,7 @@ unsafe fn wrap(mode: Wrap, pow2: bool, i: __m256i, n: __m256i) -> __m256i {
 /// Gather and decode the texels at wrapped column `i` of the row that starts
 /// at texel `row` (row `j`, negative for the border), lanes in `active`.
 #[inline(always)]
-unsafe fn texel<const SRGB: bool, const A: bool>(
+unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
     k: &K,
     row: __m256i,
     i: __m256i,
@@ -411,19 +448,49 @@ unsafe fn texel<const SRGB: bool, const A: bool>(
     active: __m256i,
 ) -> [__m256; 4] {
     let idx = _mm256_add_epi32(row, i);
+    let zero = _mm256_setzero_si256();
+    let b = if k.border_on { _mm256_srai_epi32::<31>(_mm256_or_si256(i, j)) } else { zero };
+    let m = _mm256_andnot_si256(b, active);
+    let mut px = match F {
+        F_GREY8 => {
+            // An unaligned word at byte idx (its upper bytes ignored); the last three
+            // texels from the buffer's last word, shifted, so no read leaves it.
+            let off = _mm256_min_epi32(idx, k.last);
+            let sh = _mm256_slli_epi32::<3>(_mm256_sub_epi32(idx, off));
+            let t = _mm256_mask_i32gather_epi32::<1>(zero, k.data, off, m);
+            decode::<SRGB, A>(k, _mm256_srlv_epi32(t, sh))
+        }
+        F_RGBA16 => {
+            // Words 2 idx (red, green) and 2 idx + 1 (blue, alpha).
+            let i2 = _mm256_slli_epi32::<1>(idx);
+            let rg = _mm256_mask_i32gather_epi32::<4>(zero, k.data, i2, m);
+            let ba = _mm256_mask_i32gather_epi32::<4>(zero, k.data, _mm256_add_epi32(i2, i!(1)), m);
+            let lo = i!(0xffff);
+            let ch = [_mm256_and_si256(rg, lo), _mm256_srli_epi32::<16>(rg), _mm256_and_si256(ba, lo), _mm256_srli_epi32::<16>(ba)];
+            let mut px = [_mm256_setzero_ps(); 4];
+            for c in 0..nch(A) {
+                px[c] = if SRGB && c < 3 { _mm256_i32gather_ps::<4>(k.lut, ch[c]) } else { _mm256_cvtepi32_ps(ch[c]) };
+            }
+            px
+        }
+        F_F32 => {
+            let i4 = _mm256_slli_epi32::<2>(idx);
+            let (base, mf) = (k.data as *const f32, _mm256_castsi256_ps(m));
+            let mut px = [_mm256_setzero_ps(); 4];
+            for (c, p) in px.iter_mut().enumerate().take(nch(A)) {
+                *p = _mm256_mask_i32gather_ps::<4>(_mm256_setzero_ps(), base, _mm256_add_epi32(i4, i!(c as i32)), mf);
+            }
+            px
+        }
+        _ => decode::<SRGB, A>(k, _mm256_mask_i32gather_epi32::<4>(zero, k.data, idx, m)),
+    };
     if k.border_on {
-        let b = _mm256_srai_epi32::<31>(_mm256_or_si256(i, j));
-        let t = _mm256_mask_i32gather_epi32::<4>(_mm256_setzero_si256(), k.data, idx, _mm256_andnot_si256(b, active));
-        let mut px = decode::<SRGB, A>(k, t);
         let bf = _mm256_castsi256_ps(b);
         for c in 0..nch(A) {
             px[c] = _mm256_blendv_ps(px[c], k.border[c], bf);
         }
-        px
-    } else {
-        let t = _mm256_mask_i32gather_epi32::<4>(_mm256_setzero_si256(), k.data, idx, active);
-        decode::<SRGB, A>(k, t)
     }
+    px
 }
 
 /// RGBA8 words to linear floats.
@@ -452,7 +519,7 @@ unsafe fn lerp4<const A: bool>(t: __m256, a: [__m256; 4], b: [__m256; 4]) -> [__
 
 /// One level's reconstruction at reduced (u, v).
 #[inline(always)]
-unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool>(
+unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>(
     k: &K,
     lv: &Lv,
     u: __m256,
@@ -472,10 +539,10 @@ unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool>(
         let j1w = wrap(k.wv, k.pow2, _mm256_add_epi32(j0, one), lv.h);
         let r0 = _mm256_add_epi32(lv.off, _mm256_mullo_epi32(j0w, lv.w));
         let r1 = _mm256_add_epi32(lv.off, _mm256_mullo_epi32(j1w, lv.w));
-        let c00 = texel::<SRGB, A>(k, r0, i0w, j0w, active);
-        let c10 = texel::<SRGB, A>(k, r0, i1w, j0w, active);
-        let c01 = texel::<SRGB, A>(k, r1, i0w, j1w, active);
-        let c11 = texel::<SRGB, A>(k, r1, i1w, j1w, active);
+        let c00 = texel::<SRGB, A, F>(k, r0, i0w, j0w, active);
+        let c10 = texel::<SRGB, A, F>(k, r0, i1w, j0w, active);
+        let c01 = texel::<SRGB, A, F>(k, r1, i0w, j1w, active);
+        let c11 = texel::<SRGB, A, F>(k, r1, i1w, j1w, active);
         let r0 = lerp4::<A>(s, c00, c10);
         let r1 = lerp4::<A>(s, c01, c11);
         lerp4::<A>(t, r0, r1)
@@ -484,7 +551,7 @@ unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool>(
         let j = _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_mul_ps(v, lv.hf)));
         let (iw, jw) = (wrap(k.wu, k.pow2, i, lv.w), wrap(k.wv, k.pow2, j, lv.h));
         let row = _mm256_add_epi32(lv.off, _mm256_mullo_epi32(jw, lv.w));
-        texel::<SRGB, A>(k, row, iw, jw, active)
+        texel::<SRGB, A, F>(k, row, iw, jw, active)
     }
 }
 
@@ -492,7 +559,7 @@ unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool>(
 /// `lb` (or, if `db` is given, the level `db`) is the second level.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn batch<const BIL: bool, const SRGB: bool, const A: bool>(
+unsafe fn batch<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>(
     k: &K,
     u: __m256,
     v: __m256,
@@ -517,13 +584,13 @@ unsafe fn batch<const BIL: bool, const SRGB: bool, const A: bool>(
     let tbits = _mm256_movemask_ps(two);
     cnt.l1 += fbits.count_ones() as u64;
     cnt.l2 += tbits.count_ones() as u64;
-    let mut px = recon::<BIL, SRGB, A>(k, la, u, v, _mm256_castps_si256(fin));
+    let mut px = recon::<BIL, SRGB, A, F>(k, la, u, v, _mm256_castps_si256(fin));
     if tbits != 0 {
         let lb2 = match db {
             Some(d) => level(k, d),
             None => *lb,
         };
-        let pb = recon::<BIL, SRGB, A>(k, &lb2, u, v, _mm256_castps_si256(two));
+        let pb = recon::<BIL, SRGB, A, F>(k, &lb2, u, v, _mm256_castps_si256(two));
         let bl = lerp4::<A>(frac, px, pb);
         for c in 0..nch(A) {
             px[c] = _mm256_blendv_ps(px[c], bl[c], two);
@@ -553,16 +620,26 @@ pub(super) unsafe fn aniso_chunk(
     lod: LodSrc<'_>,
     out: &mut [f32],
 ) -> (Stats, Option<CostProfile>) {
-    match (p.srgb, p.channels == 4) {
-        (false, false) => aniso_k::<false, false>(p, uv, lod, out),
-        (true, false) => aniso_k::<true, false>(p, uv, lod, out),
-        (false, true) => aniso_k::<false, true>(p, uv, lod, out),
-        (true, true) => aniso_k::<true, true>(p, uv, lod, out),
+    macro_rules! an {
+        ($f:expr) => {
+            match (p.srgb && $f != F_F32, p.channels == 4) {
+                (false, false) => aniso_k::<false, false, { $f }>(p, uv, lod, out),
+                (true, false) => aniso_k::<true, false, { $f }>(p, uv, lod, out),
+                (false, true) => aniso_k::<false, true, { $f }>(p, uv, lod, out),
+                (true, true) => aniso_k::<true, true, { $f }>(p, uv, lod, out),
+            }
+        };
+    }
+    match format(p) {
+        F_GREY8 => an!(F_GREY8),
+        F_RGBA16 => an!(F_RGBA16),
+        F_F32 => an!(F_F32),
+        _ => an!(F_RGBA8),
     }
 }
 
 #[target_feature(enable = "avx2,fma")]
-unsafe fn aniso_k<const SRGB: bool, const A: bool>(
+unsafe fn aniso_k<const SRGB: bool, const A: bool, const F: u8>(
     p: &Plan<'_>,
     uv: &[[f32; 2]],
     lod: LodSrc<'_>,
@@ -572,14 +649,14 @@ unsafe fn aniso_k<const SRGB: bool, const A: bool>(
     let c = p.channels;
     debug_assert_eq!(out.len(), n * c);
     debug_assert!(p.mode == MipMode::Linear);
-    let k = make_k::<SRGB>(p);
+    let k = make_k::<SRGB, F>(p);
     let (amax, dens) = p.aniso.expect("aniso plan");
     let mut cnt = Counts { aniso: true, profile: p.profile.then(CostProfile::default), ..Default::default() };
     let LodSrc::Derivs { dx: dxs, dy: dys } = lod else { unreachable!("aniso runs SIMD with derivatives only") };
     let full = n / L * L;
     let mut s = 0;
     while s < full {
-        step_aniso::<SRGB, A>(
+        step_aniso::<SRGB, A, F>(
             &k,
             amax,
             dens,
@@ -602,7 +679,7 @@ unsafe fn aniso_k<const SRGB: bool, const A: bool>(
         tdx[..m].copy_from_slice(&dxs[full..]);
         tdy[..m].copy_from_slice(&dys[full..]);
         let mut tout = [0.0f32; L * 4];
-        step_aniso::<SRGB, A>(&k, amax, dens, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, m, &mut cnt);
+        step_aniso::<SRGB, A, F>(&k, amax, dens, tuv.as_ptr(), tdx.as_ptr(), tdy.as_ptr(), tout.as_mut_ptr(), c, m, &mut cnt);
         out[full * c..].copy_from_slice(&tout[..m * c]);
     }
     let st = cnt.stats(n, true);
@@ -611,7 +688,7 @@ unsafe fn aniso_k<const SRGB: bool, const A: bool>(
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn step_aniso<const SRGB: bool, const A: bool>(
+unsafe fn step_aniso<const SRGB: bool, const A: bool, const F: u8>(
     k: &K,
     amax: u32,
     dens: f32,
@@ -727,11 +804,11 @@ unsafe fn step_aniso<const SRGB: bool, const A: bool>(
         let vv = _mm256_blendv_ps(_mm256_add_ps(v0, _mm256_mul_ps(t, majv)), v0, single);
         let uu = _mm256_and_ps(reduce(k.wu, uu), active);
         let vv = _mm256_and_ps(reduce(k.wv, vv), active);
-        let mut px = recon::<true, SRGB, A>(k, &la, uu, vv, _mm256_castps_si256(active));
+        let mut px = recon::<true, SRGB, A, F>(k, &la, uu, vv, _mm256_castps_si256(active));
         let t2 = _mm256_and_ps(active, two);
         let t2bits = _mm256_movemask_ps(t2);
         if t2bits != 0 {
-            let pb = recon::<true, SRGB, A>(k, &lb, uu, vv, _mm256_castps_si256(t2));
+            let pb = recon::<true, SRGB, A, F>(k, &lb, uu, vv, _mm256_castps_si256(t2));
             let bl = lerp4::<A>(frac, px, pb);
             for ch in 0..nch(A) {
                 px[ch] = _mm256_blendv_ps(px[ch], bl[ch], t2);
