@@ -423,6 +423,20 @@ def test_grey_warps_as_one_channel_of_rgb(rng, filter, srgb):
 
 
 @pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
+@pytest.mark.parametrize("dtype", [np.uint16, np.float32])
+def test_grey_16bit_and_float_warp_as_one_channel_of_rgb(rng, filter, dtype):
+    # Grey 16-bit (2-byte fetch) and grey float kernels against channel 1 of the RGB ones.
+    img = rng.integers(0, 65536, (120, 160, 3), dtype=np.uint16)
+    if dtype == np.float32:
+        img = img.astype(np.float32) / 65535.0
+    H = np.array([[0.35, 0.05, 4.0], [0.02, 0.5, 1.0], [2.5e-3, 1e-3, 1.0]])
+    rgb = parvo.warp_perspective(img, H, (75, 100), filter=filter)
+    grey = parvo.warp_perspective(np.ascontiguousarray(img[..., 1]), H, (75, 100), filter=filter)
+    assert grey.dtype == dtype
+    np.testing.assert_array_equal(grey, rgb[..., 1])
+
+
+@pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
 @pytest.mark.parametrize("channels", [3, 4])
 def test_uint16_warps_as_float32(rng, filter, channels):
     # The same values as uint16 (8-byte texels, two 64-bit gathers) and as float32 (16-byte

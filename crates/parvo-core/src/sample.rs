@@ -674,10 +674,19 @@ impl Texture {
         let format = match self.texels() {
             // Grey (one byte per texel): the 1-byte fetch reads 32-bit words, so at least one.
             Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && total >= 4),
-            // RGB16 and RGBA16 (8-byte texels; AVX2 gathers their 32-bit halves: indices up to 2 x total).
-            Texels::U16(_) => self.stored_channels() == 4 && total < 1 << 30,
-            // Float RGB and RGBA (16-byte texels, gathered per channel: indices up to 4 x total).
-            Texels::F32(_) => self.stored_channels() == 4 && total < 1 << 29,
+            // RGB16 and RGBA16 (8-byte texels; AVX2 gathers their 32-bit halves: indices up to
+            // 2 x total) and grey (byte offsets 2 x total; the fetch reads a word: 2 texels or more).
+            Texels::U16(_) => match self.stored_channels() {
+                4 => total < 1 << 30,
+                1 => (2..1 << 30).contains(&total),
+                _ => false,
+            },
+            // Float RGB and RGBA (16-byte texels, gathered per channel: indices up to 4 x total), grey.
+            Texels::F32(_) => match self.stored_channels() {
+                4 => total < 1 << 29,
+                1 => true,
+                _ => false,
+            },
         };
         format
             && (sampler.filter.footprint() == Footprint::Lambda || sampler.filter == Filter::Aniso)

@@ -246,11 +246,11 @@ fn other_formats_fall_back_and_agree() {
 
 #[test]
 fn sixteen_bit_and_float_kernels_agree() {
-    // RGB16 / RGBA16 (8-byte texels: AVX-512 gathers them whole, AVX2 by halves) and RGB /
-    // RGBA float (16-byte texels, a gather per channel) on both SIMD backends.
+    // Grey, RGB16 / RGBA16 (8-byte texels: AVX-512 gathers them whole, AVX2 by halves) and
+    // grey, RGB / RGBA float (16-byte texels, a gather per channel) on both SIMD backends.
     let mut r = Rng(0x16b1_7e57);
     for (w, h) in [(64u32, 64u32), (37, 23), (1, 16), (1, 1), (200, 96)] {
-        for (channels, float) in [(3u32, false), (4, false), (3, true), (4, true)] {
+        for (channels, float) in [(1u32, false), (3, false), (4, false), (1, true), (3, true), (4, true)] {
             for srgb in [false, true] {
                 let o = TextureOptions { srgb, ..Default::default() };
                 let tex = if float {
@@ -261,7 +261,9 @@ fn sixteen_bit_and_float_kernels_agree() {
                     Texture::from_u16(&data, w, h, channels, o).unwrap()
                 };
                 for be in simd_backends() {
-                    assert_eq!(tex.resolve_backend(&Sampler::default(), be), be);
+                    // (A 1x1 grey 16-bit texture is 2 bytes: under the fetch's word, scalar.)
+                    let want = if (w, h, channels, float) == (1, 1, 1, false) { Backend::Scalar } else { be };
+                    assert_eq!(tex.resolve_backend(&Sampler::default(), be), want, "{w}x{h}x{channels} float={float} srgb={srgb}");
                 }
                 for filter in Filter::ALL {
                     let mut s = sampler(&mut r, filter);

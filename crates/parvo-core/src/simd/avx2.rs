@@ -86,7 +86,7 @@ macro_rules! i {
 pub(super) unsafe fn chunk(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> Stats {
     macro_rules! go {
         ($f:expr) => {
-            match (p.bilinear, p.srgb && $f != F_F32, p.channels == 4) {
+            match (p.bilinear, p.srgb && $f != F_F32 && $f != F_GREYF, p.channels == 4) {
                 (false, false, false) => chunk_k::<false, false, false, { $f }>(p, uv, lod, out),
                 (false, true, false) => chunk_k::<false, true, false, { $f }>(p, uv, lod, out),
                 (true, false, false) => chunk_k::<true, false, false, { $f }>(p, uv, lod, out),
@@ -102,6 +102,8 @@ pub(super) unsafe fn chunk(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: 
         F_GREY8 => go!(F_GREY8),
         F_RGBA16 => go!(F_RGBA16),
         F_F32 => go!(F_F32),
+        F_GREY16 => go!(F_GREY16),
+        F_GREYF => go!(F_GREYF),
         _ => go!(F_RGBA8),
     }
 }
@@ -112,12 +114,17 @@ const F_RGBA8: u8 = 0;
 const F_GREY8: u8 = 1;
 const F_RGBA16: u8 = 2;
 const F_F32: u8 = 3;
+/// Grey 16-bit (2-byte texels) and grey float (one word each).
+const F_GREY16: u8 = 4;
+const F_GREYF: u8 = 5;
 
 fn format(p: &Plan<'_>) -> u8 {
     match (p.scalar, p.channels) {
         (super::Scalar::U8, 1) => F_GREY8,
         (super::Scalar::U8, _) => F_RGBA8,
+        (super::Scalar::U16, 1) => F_GREY16,
         (super::Scalar::U16, _) => F_RGBA16,
+        (super::Scalar::F32, 1) => F_GREYF,
         (super::Scalar::F32, _) => F_F32,
     }
 }
@@ -185,15 +192,15 @@ unsafe fn chunk_k<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>
 #[inline(always)]
 unsafe fn make_k<const SRGB: bool, const F: u8>(p: &Plan<'_>) -> K {
     let full = match F {
-        F_RGBA16 => 65535.0,
-        F_F32 => 1.0,
+        F_RGBA16 | F_GREY16 => 65535.0,
+        F_F32 | F_GREYF => 1.0,
         _ => 255.0,
     };
     let scale = if SRGB { [1.0, 1.0, 1.0, 1.0 / full] } else { [1.0 / full; 4] };
     K {
         data: p.texels.as_ptr() as *const i32,
-        lut: if F == F_RGBA16 { srgb::srgb16_table().as_ptr() } else { srgb::srgb8_table().as_ptr() },
-        last: i!(if F == F_GREY8 { p.texels.len() as i32 - 4 } else { 0 }),
+        lut: if F == F_RGBA16 || F == F_GREY16 { srgb::srgb16_table().as_ptr() } else { srgb::srgb8_table().as_ptr() },
+        last: i!(if F == F_GREY8 || F == F_GREY16 { p.texels.len() as i32 - 4 } else { 0 }),
         offsets: p.offsets.as_ptr(),
         offs: (p.offsets.len() <= 16).then(|| {
             let mut o = [0i32; 16];
@@ -473,6 +480,21 @@ unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
             }
             px
         }
+        F_GREY16 => {
+            // An unaligned word at byte 2 idx (its upper half ignored); the last texel
+            // from the buffer's last word, shifted, so no read leaves it.
+            let at = _mm256_slli_epi32::<1>(idx);
+            let off = _mm256_min_epi32(at, k.last);
+            let sh = _mm256_slli_epi32::<3>(_mm256_sub_epi32(at, off));
+            let t = _mm256_mask_i32gather_epi32::<1>(zero, k.data, off, m);
+            let code = _mm256_and_si256(_mm256_srlv_epi32(t, sh), i!(0xffff));
+            let v = if SRGB { _mm256_i32gather_ps::<4>(k.lut, code) } else { _mm256_cvtepi32_ps(code) };
+            [v, _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()]
+        }
+        F_GREYF => {
+            let v = _mm256_mask_i32gather_ps::<4>(_mm256_setzero_ps(), k.data as *const f32, idx, _mm256_castsi256_ps(m));
+            [v, _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()]
+        }
         F_F32 => {
             let i4 = _mm256_slli_epi32::<2>(idx);
             let (base, mf) = (k.data as *const f32, _mm256_castsi256_ps(m));
@@ -622,7 +644,7 @@ pub(super) unsafe fn aniso_chunk(
 ) -> (Stats, Option<CostProfile>) {
     macro_rules! an {
         ($f:expr) => {
-            match (p.srgb && $f != F_F32, p.channels == 4) {
+            match (p.srgb && $f != F_F32 && $f != F_GREYF, p.channels == 4) {
                 (false, false) => aniso_k::<false, false, { $f }>(p, uv, lod, out),
                 (true, false) => aniso_k::<true, false, { $f }>(p, uv, lod, out),
                 (false, true) => aniso_k::<false, true, { $f }>(p, uv, lod, out),
@@ -634,6 +656,8 @@ pub(super) unsafe fn aniso_chunk(
         F_GREY8 => an!(F_GREY8),
         F_RGBA16 => an!(F_RGBA16),
         F_F32 => an!(F_F32),
+        F_GREY16 => an!(F_GREY16),
+        F_GREYF => an!(F_GREYF),
         _ => an!(F_RGBA8),
     }
 }

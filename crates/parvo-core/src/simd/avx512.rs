@@ -168,26 +168,30 @@ pub(super) unsafe fn chunk(
 unsafe fn chunk_wide(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> (Stats, Option<CostProfile>) {
     let rp = p.wrap_u == Wrap::Repeat && p.wrap_v == Wrap::Repeat && pow2(p);
     let f32s = p.scalar == super::Scalar::F32;
+    // Grey: 2-byte (16-bit) or 4-byte (float) texels, one channel out.
+    let grey = p.channels == 1;
     macro_rules! go {
         ($bil:literal, $a:literal, $rp:literal) => {
-            if f32s {
-                chunk_f::<$bil, DEC_F32, $a, $rp, 16>(p, uv, lod, out)
-            } else if p.srgb {
-                chunk_f::<$bil, DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out)
-            } else {
-                chunk_f::<$bil, DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out)
+            match (f32s, p.srgb, grey) {
+                (true, _, true) => chunk_f::<$bil, DEC_F32, false, $rp, 4>(p, uv, lod, out),
+                (true, _, false) => chunk_f::<$bil, DEC_F32, $a, $rp, 16>(p, uv, lod, out),
+                (false, true, true) => chunk_f::<$bil, DEC_SRGB16, false, $rp, 2>(p, uv, lod, out),
+                (false, true, false) => chunk_f::<$bil, DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out),
+                (false, false, true) => chunk_f::<$bil, DEC_LINEAR16, false, $rp, 2>(p, uv, lod, out),
+                (false, false, false) => chunk_f::<$bil, DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out),
             }
         };
     }
     if p.aniso.is_some() {
         macro_rules! an {
             ($a:literal, $rp:literal) => {
-                if f32s {
-                    aniso_f::<DEC_F32, $a, $rp, 16>(p, uv, lod, out)
-                } else if p.srgb {
-                    aniso_f::<DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out)
-                } else {
-                    aniso_f::<DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out)
+                match (f32s, p.srgb, grey) {
+                    (true, _, true) => aniso_f::<DEC_F32, false, $rp, 4>(p, uv, lod, out),
+                    (true, _, false) => aniso_f::<DEC_F32, $a, $rp, 16>(p, uv, lod, out),
+                    (false, true, true) => aniso_f::<DEC_SRGB16, false, $rp, 2>(p, uv, lod, out),
+                    (false, true, false) => aniso_f::<DEC_SRGB16, $a, $rp, 8>(p, uv, lod, out),
+                    (false, false, true) => aniso_f::<DEC_LINEAR16, false, $rp, 2>(p, uv, lod, out),
+                    (false, false, false) => aniso_f::<DEC_LINEAR16, $a, $rp, 8>(p, uv, lod, out),
                 }
             };
         }
@@ -346,7 +350,7 @@ unsafe fn make_k<const DEC: u8, const BPT: u8>(p: &Plan<'_>) -> K {
         wv: p.wrap_v,
         border_on: p.wrap_u == Wrap::ClampToBorder || p.wrap_v == Wrap::ClampToBorder,
         // BPT 1: the byte offset of the buffer's last 32-bit word (see `texel`).
-        last: if BPT == 1 { i!((p.texels.len() - 4) as i32) } else { i!(p.w0 * p.h0 - 1) },
+        last: if BPT == 1 || BPT == 2 { i!((p.texels.len() - 4) as i32) } else { i!(p.w0 * p.h0 - 1) },
         border: [0, 1, 2, 3].map(|c| f!(p.border[c] / scale[c])),
         scale,
         planes: if DEC == DEC_SRGB_VBMI { srgb_planes() } else { [_mm512_setzero_si512(); 12] },
@@ -386,14 +390,19 @@ unsafe fn step<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, co
     } else {
         batch::<BIL, DEC, A, RP, BPT>(k, u, v, &cl.a, &cl.b, None, cl.frac, cl.two, cnt)
     };
-    debug_assert_eq!(c, if BPT == 1 { 1 } else { nch(A) });
-    store::<A, BPT>(px, dst)
+    debug_assert_eq!(c, if is_grey(DEC, BPT) { 1 } else { nch(A) });
+    store::<DEC, A, BPT>(px, dst)
 }
 
-/// Write 16 samples: grey (`BPT` 1), RGB or RGBA.
+/// Texels of one channel: bytes and 16-bit words by the unaligned fetch, floats.
+const fn is_grey(dec: u8, bpt: u8) -> bool {
+    bpt == 1 || bpt == 2 || (dec == DEC_F32 && bpt == 4)
+}
+
+/// Write 16 samples: grey ([`is_grey`]), RGB or RGBA.
 #[inline(always)]
-unsafe fn store<const A: bool, const BPT: u8>(px: [__m512; 4], dst: *mut f32) {
-    if BPT == 1 {
+unsafe fn store<const DEC: u8, const A: bool, const BPT: u8>(px: [__m512; 4], dst: *mut f32) {
+    if is_grey(DEC, BPT) {
         _mm512_storeu_ps(dst, px[0])
     } else if A {
         store4(px, dst)
@@ -665,8 +674,28 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
     let idx = _mm512_add_epi32(row, i);
     let zero = _mm512_setzero_si512();
     let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
-    if BPT == 8 || BPT == 16 {
-        let mut px = if BPT == 8 { texel16::<DEC, A>(k, idx, active & !b) } else { texelf::<A>(k, idx, active & !b) };
+    if BPT == 8 || BPT == 16 || BPT == 2 || DEC == DEC_F32 {
+        let m = active & !b;
+        let mut px = match BPT {
+            8 => texel16::<DEC, A>(k, idx, m),
+            16 => texelf::<A>(k, idx, m),
+            2 => {
+                // Grey 16-bit: an unaligned word at byte 2 idx (its upper half ignored); the
+                // last texel from the buffer's last word, shifted, so no read leaves it.
+                let at = _mm512_slli_epi32::<1>(idx);
+                let off = _mm512_min_epi32(at, k.last);
+                let sh = _mm512_slli_epi32::<3>(_mm512_sub_epi32(at, off));
+                let t = _mm512_mask_i32gather_epi32::<1>(zero, m, off, k.data);
+                let code = _mm512_and_si512(_mm512_srlv_epi32(t, sh), i!(0xffff));
+                let v = if DEC == DEC_SRGB16 { _mm512_i32gather_ps::<4>(code, k.lut) } else { _mm512_cvtepi32_ps(code) };
+                [v, _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()]
+            }
+            // Grey float: the texel is the word.
+            _ => {
+                let v = _mm512_mask_i32gather_ps::<4>(_mm512_setzero_ps(), m, idx, k.data as *const f32);
+                [v, _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()]
+            }
+        };
         if k.border_on {
             for c in 0..nch(A) {
                 px[c] = _mm512_mask_mov_ps(px[c], b, k.border[c]);
@@ -1077,7 +1106,7 @@ unsafe fn step_aniso<const DEC: u8, const A: bool, const RP: bool, const BPT: u8
         let x = if k.scale[c] == 1.0 { acc[c] } else { _mm512_mul_ps(acc[c], f!(k.scale[c])) };
         acc[c] = _mm512_maskz_mov_ps(fin, x);
     }
-    store::<A, BPT>(acc, dst)
+    store::<DEC, A, BPT>(acc, dst)
 }
 
 // ------------------------------------------------- direct bilinear warp
