@@ -1,12 +1,15 @@
-//! Recycled 8-bit texel storage. A large pyramid (64 MB for a 12 Mpx RGB
-//! image) is above glibc's mmap threshold, so every build maps fresh pages and
-//! the kernel zeroes each on first touch: perf put ~10 ms of a 4000x3000 RGB
-//! build in `clear_page_erms` under the level-0 copy. A dropped texture parks
-//! its storage here and the next build of about the same size takes it back
-//! (as a GPU driver recycles allocations), so repeated warps of big images
-//! skip the zeroing. Bounded: at most [`MAX_BUFFERS`] buffers and
-//! [`MAX_BYTES`] in all; buffers under [`MIN_BYTES`] are left to malloc.
+//! Recycled texel storage. A large pyramid (64 MB for a 12 Mpx RGB image in
+//! 8 bits, 256 MB in float) is above glibc's mmap threshold, so every build
+//! maps fresh pages and the kernel zeroes each on first touch: perf put ~10 ms
+//! of a 4000x3000 RGB 8-bit build, and half of a float one (~25 of 53 ms), in
+//! `clear_page_erms` under the level-0 copy. A dropped texture parks its
+//! storage here and the next build of about the same size and type takes it
+//! back (as a GPU driver recycles allocations), so repeated warps of big
+//! images skip the zeroing. Bounded: at most [`MAX_BUFFERS`] buffers and
+//! [`MAX_BYTES`] in all, whatever their type; buffers under [`MIN_BYTES`] are
+//! left to malloc.
 
+use crate::texture::Texels;
 use std::sync::Mutex;
 
 /// Smaller buffers come from malloc's own free lists cheaply.
@@ -15,33 +18,79 @@ pub const MIN_BYTES: usize = 4 << 20;
 pub const MAX_BYTES: usize = 512 << 20;
 pub const MAX_BUFFERS: usize = 2;
 
+/// A texel type whose buffers the pool keeps (u8, u16, f32: the `Texels` kinds).
+pub(crate) trait Element: Copy + Sized {
+    fn park(v: Vec<Self>) -> Texels;
+    /// The buffer of this type, or None for another type's.
+    fn unpark(t: Texels) -> Option<Vec<Self>>;
+    fn len_in(t: &Texels) -> Option<usize>;
+}
+
+macro_rules! element {
+    ($t:ty, $kind:ident) => {
+        impl Element for $t {
+            fn park(v: Vec<$t>) -> Texels {
+                Texels::$kind(v)
+            }
+            fn unpark(t: Texels) -> Option<Vec<$t>> {
+                if let Texels::$kind(v) = t {
+                    Some(v)
+                } else {
+                    None
+                }
+            }
+            fn len_in(t: &Texels) -> Option<usize> {
+                if let Texels::$kind(v) = t {
+                    Some(v.len())
+                } else {
+                    None
+                }
+            }
+        }
+    };
+}
+element!(u8, U8);
+element!(u16, U16);
+element!(f32, F32);
+
+fn bytes_of(t: &Texels) -> usize {
+    match t {
+        Texels::U8(v) => v.len(),
+        Texels::U16(v) => 2 * v.len(),
+        Texels::F32(v) => 4 * v.len(),
+    }
+}
+
 /// Parked buffers, oldest first.
-struct Pool(Vec<Vec<u8>>);
+struct Pool(Vec<Texels>);
 
 impl Pool {
-    /// A buffer of `len` bytes cut from one of `len` up to 1.25 `len`.
-    fn take(&mut self, len: usize) -> Option<Vec<u8>> {
-        if len < MIN_BYTES {
+    /// A buffer of `len` elements cut from one of `len` up to 1.25 `len` of the same type.
+    fn take<T: Element>(&mut self, len: usize) -> Option<Vec<T>> {
+        if len.saturating_mul(std::mem::size_of::<T>()) < MIN_BYTES {
             return None;
         }
-        let k = self.0.iter().position(|v| v.len() >= len && v.len() - len <= len / 4)?;
-        let mut v = self.0.remove(k);
+        let k = self
+            .0
+            .iter()
+            .position(|b| T::len_in(b).is_some_and(|n| n >= len && n - len <= len / 4))?;
+        let mut v = T::unpark(self.0.remove(k))?;
         v.truncate(len);
         Some(v)
     }
 
-    fn give(&mut self, v: Vec<u8>) {
-        if !(MIN_BYTES..=MAX_BYTES).contains(&v.len()) {
+    fn give(&mut self, t: Texels) {
+        if !(MIN_BYTES..=MAX_BYTES).contains(&bytes_of(&t)) {
             return;
         }
-        self.0.push(v);
+        self.0.push(t);
         while self.0.len() > MAX_BUFFERS || self.bytes() > MAX_BYTES {
             self.0.remove(0);
         }
     }
 
     fn bytes(&self) -> usize {
-        self.0.iter().map(Vec::len).sum()
+        self.0.iter().map(bytes_of).sum()
     }
 }
 
@@ -52,16 +101,16 @@ fn spare() -> std::sync::MutexGuard<'static, Pool> {
     SPARE.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A parked buffer of `len` bytes, or None. Its bytes are another texture's:
-/// the caller must overwrite all of them.
-pub(crate) fn take(len: usize) -> Option<Vec<u8>> {
+/// A parked buffer of `len` elements of type `T`, or None. Its values are
+/// another texture's: the caller must overwrite all of them.
+pub(crate) fn take<T: Element>(len: usize) -> Option<Vec<T>> {
     spare().take(len)
 }
 
-/// Park `v` (all `v.len()` bytes initialised) for a later [`take`]; small or
+/// Park `v` (all its elements initialised) for a later [`take`]; small or
 /// huge buffers are dropped, and the oldest goes when the pool is full.
-pub(crate) fn give(v: Vec<u8>) {
-    spare().give(v)
+pub(crate) fn give<T: Element>(v: Vec<T>) {
+    spare().give(T::park(v))
 }
 
 /// Free every parked buffer (the memory goes back to the system).
@@ -84,30 +133,72 @@ mod tests {
         let n = MIN_BYTES + 12_345;
         let v = vec![7u8; 2 * n];
         let ptr = v.as_ptr();
-        p.give(v);
-        assert!(p.take(n).is_none(), "a buffer over 1.25x the request is not handed out");
-        assert!(p.take(2 * n + 1).is_none(), "nor a shorter one");
-        let w = p.take(2 * n - n / 4).expect("a parked buffer within 1.25x");
+        p.give(Texels::U8(v));
+        assert!(
+            p.take::<u8>(n).is_none(),
+            "a buffer over 1.25x the request is not handed out"
+        );
+        assert!(p.take::<u8>(2 * n + 1).is_none(), "nor a shorter one");
+        assert!(
+            p.take::<u16>((2 * n - n / 4) / 2).is_none(),
+            "nor one of another type"
+        );
+        let w = p
+            .take::<u8>(2 * n - n / 4)
+            .expect("a parked buffer within 1.25x");
         assert_eq!((w.as_ptr(), w.len()), (ptr, 2 * n - n / 4));
         assert!(w.iter().all(|&b| b == 7), "the old bytes, initialised");
         assert_eq!(p.bytes(), 0);
-        p.give(vec![0u8; 1000]);
+        p.give(Texels::U8(vec![0u8; 1000]));
         assert_eq!(p.bytes(), 0, "small buffers are not kept");
-        assert!(p.take(1000).is_none());
+        assert!(p.take::<u8>(1000).is_none());
+        // Floats: the same rules, sizes in bytes for the bounds.
+        let f = vec![1.5f32; n];
+        let fp = f.as_ptr();
+        p.give(Texels::F32(f));
+        assert_eq!(p.bytes(), 4 * n);
+        assert!(
+            p.take::<u8>(n).is_none() && p.take::<u8>(4 * n).is_none(),
+            "a float buffer is not handed out as bytes"
+        );
+        let g = p.take::<f32>(n - 3).expect("the parked float buffer");
+        assert_eq!((g.as_ptr(), g.len()), (fp, n - 3));
+        assert!(g.iter().all(|&x| x == 1.5));
+        assert!(
+            p.take::<u16>(MIN_BYTES / 2 - 1).is_none(),
+            "requests under MIN_BYTES are left to malloc"
+        );
     }
 
     #[test]
     fn stays_within_its_bounds() {
         let mut p = Pool(Vec::new());
         for k in 0..4 {
-            p.give(vec![k as u8; MIN_BYTES + k]);
+            p.give(Texels::U8(vec![k as u8; MIN_BYTES + k]));
         }
         assert_eq!(p.0.len(), MAX_BUFFERS);
-        assert_eq!(p.0[0][0], 2, "the oldest went first");
-        p.give(vec![0u8; MAX_BYTES + 1]);
-        assert_eq!(p.0.len(), MAX_BUFFERS, "a buffer over MAX_BYTES is not kept");
-        p.give(vec![9u8; MAX_BYTES]);
-        assert_eq!(p.0.len(), 1, "the total stays within MAX_BYTES");
+        assert!(
+            matches!(&p.0[0], Texels::U8(v) if v[0] == 2),
+            "the oldest went first"
+        );
+        p.give(Texels::U8(vec![0u8; MAX_BYTES + 1]));
+        assert_eq!(
+            p.0.len(),
+            MAX_BUFFERS,
+            "a buffer over MAX_BYTES is not kept"
+        );
+        p.give(Texels::U16(vec![0u16; MAX_BYTES / 2 + 1]));
+        assert_eq!(
+            p.0.len(),
+            MAX_BUFFERS,
+            "nor one over MAX_BYTES in 16-bit elements"
+        );
+        p.give(Texels::F32(vec![9.0f32; MAX_BYTES / 4]));
+        assert_eq!(
+            p.0.len(),
+            1,
+            "the total stays within MAX_BYTES, counted in bytes"
+        );
         assert!(p.bytes() <= MAX_BYTES);
     }
 }

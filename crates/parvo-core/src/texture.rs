@@ -560,39 +560,59 @@ fn level0_storage<T: Stored>(
 }
 
 /// A texel storage type. The builder writes every element of the pyramid, so
-/// 8-bit storage may come back from [`crate::storage_pool`] with old bytes.
-trait Stored: Copy + Default + Send + Sync {
+/// storage may come back from [`crate::storage_pool`] with old values.
+trait Stored: crate::storage_pool::Element + Default + Send + Sync {
+    /// Tests: a recycled buffer's stale value, from a byte.
+    #[cfg(test)]
+    fn stale(b: u8) -> Self;
+
     fn storage(total: usize) -> Vec<Self> {
-        let mut v = vec![Self::default(); total];
-        advise_huge_pages(&mut v);
-        v
-    }
-}
-#[cfg(test)]
-thread_local! {
-    /// Tests: fill new 8-bit storage with this byte (a recycled buffer's stale bytes).
-    static STALE: std::cell::Cell<Option<u8>> = const { std::cell::Cell::new(None) };
-}
-impl Stored for u8 {
-    fn storage(total: usize) -> Vec<u8> {
         #[cfg(test)]
         if let Some(b) = STALE.with(|s| s.get()) {
-            return vec![b; total];
+            return vec![Self::stale(b); total];
         }
         crate::storage_pool::take(total).unwrap_or_else(|| {
-            let mut v = vec![0; total];
+            let mut v = vec![Self::default(); total];
             advise_huge_pages(&mut v);
             v
         })
     }
 }
-impl Stored for u16 {}
-impl Stored for f32 {}
+#[cfg(test)]
+thread_local! {
+    /// Tests: fill new storage with this byte's stale value (a recycled buffer's old contents).
+    static STALE: std::cell::Cell<Option<u8>> = const { std::cell::Cell::new(None) };
+}
+impl Stored for u8 {
+    #[cfg(test)]
+    fn stale(b: u8) -> u8 {
+        b
+    }
+}
+impl Stored for u16 {
+    #[cfg(test)]
+    fn stale(b: u8) -> u16 {
+        b as u16 * 257
+    }
+}
+impl Stored for f32 {
+    /// A NaN for any non-zero byte: a stale float would show in every result it touched.
+    #[cfg(test)]
+    fn stale(b: u8) -> f32 {
+        if b == 0 {
+            0.0
+        } else {
+            f32::from_bits(0x7fc0_0000 | b as u32)
+        }
+    }
+}
 
 impl Drop for Texture {
     fn drop(&mut self) {
-        if let Texels::U8(v) = &mut self.texels {
-            crate::storage_pool::give(std::mem::take(v));
+        match &mut self.texels {
+            Texels::U8(v) => crate::storage_pool::give(std::mem::take(v)),
+            Texels::U16(v) => crate::storage_pool::give(std::mem::take(v)),
+            Texels::F32(v) => crate::storage_pool::give(std::mem::take(v)),
         }
     }
 }
@@ -781,6 +801,50 @@ mod tests {
                     if let Some(i) = a.iter().zip(b.iter()).position(|(x, y)| x != y) {
                         panic!("{w}x{h}x{c} srgb={srgb} mipmaps={mipmaps} cap={cap}: byte {i} not written");
                     }
+                }
+            }
+        }
+    }
+
+    /// The same for 16-bit and float storage (stale floats are NaN): every
+    /// element of the pyramid is written, 1-4 channels, with and without mipmaps.
+    #[test]
+    fn stale_wide_storage_never_shows() {
+        for (si, &(w, h)) in [(64u32, 64u32), (37, 23), (5, 1)].iter().enumerate() {
+            for c in 1..=4u32 {
+                let n = (w * h * c) as usize;
+                let d8 = noise(n, 11 + si as u32 * 5 + c);
+                let d16: Vec<u16> = d8.iter().map(|&b| b as u16 * 251).collect();
+                let df: Vec<f32> = d8.iter().map(|&b| b as f32 / 97.0 - 0.5).collect();
+                for (srgb, mipmaps) in [(true, true), (false, true), (false, false)] {
+                    let o = TextureOptions {
+                        srgb,
+                        mipmaps,
+                        ..Default::default()
+                    };
+                    let [a, b] = [0x00u8, 0xA5].map(|x| {
+                        STALE.with(|s| s.set(Some(x)));
+                        let t = (
+                            Texture::from_u16(&d16, w, h, c, o).unwrap(),
+                            Texture::from_f32(&df, w, h, c, o).unwrap(),
+                        );
+                        STALE.with(|s| s.set(None));
+                        t
+                    });
+                    let what = format!("{w}x{h}x{c} srgb={srgb} mipmaps={mipmaps}");
+                    let (Texels::U16(x), Texels::U16(y)) = (a.0.texels(), b.0.texels()) else {
+                        panic!()
+                    };
+                    assert!(x == y, "{what}: a 16-bit element not written");
+                    let (Texels::F32(x), Texels::F32(y)) = (a.1.texels(), b.1.texels()) else {
+                        panic!()
+                    };
+                    assert_eq!(x.len(), y.len());
+                    let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                    assert!(
+                        bits(x) == bits(y) && x.iter().all(|f| f.is_finite()),
+                        "{what}: a float element not written"
+                    );
                 }
             }
         }
