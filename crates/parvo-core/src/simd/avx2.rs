@@ -444,6 +444,16 @@ unsafe fn wrap(mode: Wrap, pow2: bool, i: __m256i, n: __m256i) -> __m256i {
     }
 }
 
+/// The 32-bit word at byte `at` of the texels, in lanes `m` (0 elsewhere): an
+/// unaligned read; within the buffer's last 3 bytes, the buffer's last word
+/// (at byte `k.last`) shifted down, so no read leaves the buffer.
+#[inline(always)]
+unsafe fn word_at(k: &K, at: __m256i, m: __m256i) -> __m256i {
+    let off = _mm256_min_epi32(at, k.last);
+    let sh = _mm256_slli_epi32::<3>(_mm256_sub_epi32(at, off));
+    _mm256_srlv_epi32(_mm256_mask_i32gather_epi32::<1>(_mm256_setzero_si256(), k.data, off, m), sh)
+}
+
 /// Gather and decode the texels at wrapped column `i` of the row that starts
 /// at texel `row` (row `j`, negative for the border), lanes in `active`.
 #[inline(always)]
@@ -459,14 +469,8 @@ unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
     let b = if k.border_on { _mm256_srai_epi32::<31>(_mm256_or_si256(i, j)) } else { zero };
     let m = _mm256_andnot_si256(b, active);
     let mut px = match F {
-        F_GREY8 => {
-            // An unaligned word at byte idx (its upper bytes ignored); the last three
-            // texels from the buffer's last word, shifted, so no read leaves it.
-            let off = _mm256_min_epi32(idx, k.last);
-            let sh = _mm256_slli_epi32::<3>(_mm256_sub_epi32(idx, off));
-            let t = _mm256_mask_i32gather_epi32::<1>(zero, k.data, off, m);
-            decode::<SRGB, A>(k, _mm256_srlv_epi32(t, sh))
-        }
+        // The texel in the low byte of the word at byte idx (its upper bytes ignored).
+        F_GREY8 => decode::<SRGB, A>(k, word_at(k, idx, m)),
         F_RGBA16 => {
             // Words 2 idx (red, green) and 2 idx + 1 (blue, alpha).
             let i2 = _mm256_slli_epi32::<1>(idx);
@@ -481,13 +485,8 @@ unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
             px
         }
         F_GREY16 => {
-            // An unaligned word at byte 2 idx (its upper half ignored); the last texel
-            // from the buffer's last word, shifted, so no read leaves it.
-            let at = _mm256_slli_epi32::<1>(idx);
-            let off = _mm256_min_epi32(at, k.last);
-            let sh = _mm256_slli_epi32::<3>(_mm256_sub_epi32(at, off));
-            let t = _mm256_mask_i32gather_epi32::<1>(zero, k.data, off, m);
-            let code = _mm256_and_si256(_mm256_srlv_epi32(t, sh), i!(0xffff));
+            // The texel in the low half of the word at byte 2 idx.
+            let code = _mm256_and_si256(word_at(k, _mm256_slli_epi32::<1>(idx), m), i!(0xffff));
             let v = if SRGB { _mm256_i32gather_ps::<4>(k.lut, code) } else { _mm256_cvtepi32_ps(code) };
             [v, _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()]
         }

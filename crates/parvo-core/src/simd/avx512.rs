@@ -660,6 +660,16 @@ unsafe fn wrap<const RP: bool>(mode: Wrap, pow2: bool, i: __m512i, n: __m512i) -
     }
 }
 
+/// The 32-bit word at byte `at` of the texels, in lanes `m` (0 elsewhere): an
+/// unaligned read; within the buffer's last 3 bytes, the buffer's last word
+/// (at byte `k.last`) shifted down, so no read leaves the buffer.
+#[inline(always)]
+unsafe fn word_at(k: &K, at: __m512i, m: __mmask16) -> __m512i {
+    let off = _mm512_min_epi32(at, k.last);
+    let sh = _mm512_slli_epi32::<3>(_mm512_sub_epi32(at, off));
+    _mm512_srlv_epi32(_mm512_mask_i32gather_epi32::<1>(_mm512_setzero_si512(), m, off, k.data), sh)
+}
+
 /// The texels at wrapped column `i` of the row starting at texel `row` (row
 /// `j`, negative for the border). `BPT`: bytes per texel where they lie: 4 (a
 /// texture's 32-bit words), 3 (the direct warp's RGB image) or 1 (its grey one).
@@ -680,13 +690,8 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
             8 => texel16::<DEC, A>(k, idx, m),
             16 => texelf::<A>(k, idx, m),
             2 => {
-                // Grey 16-bit: an unaligned word at byte 2 idx (its upper half ignored); the
-                // last texel from the buffer's last word, shifted, so no read leaves it.
-                let at = _mm512_slli_epi32::<1>(idx);
-                let off = _mm512_min_epi32(at, k.last);
-                let sh = _mm512_slli_epi32::<3>(_mm512_sub_epi32(at, off));
-                let t = _mm512_mask_i32gather_epi32::<1>(zero, m, off, k.data);
-                let code = _mm512_and_si512(_mm512_srlv_epi32(t, sh), i!(0xffff));
+                // Grey 16-bit: the texel in the low half of the word at byte 2 idx.
+                let code = _mm512_and_si512(word_at(k, _mm512_slli_epi32::<1>(idx), m), i!(0xffff));
                 let v = if DEC == DEC_SRGB16 { _mm512_i32gather_ps::<4>(code, k.lut) } else { _mm512_cvtepi32_ps(code) };
                 [v, _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()]
             }
@@ -712,12 +717,8 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
         let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
         _mm512_mask_srli_epi32::<8>(t, end, t)
     } else if BPT == 1 {
-        // An unaligned word at idx (its upper bytes ignored); the last three texels
-        // from the image's last word (at `k.last`), shifted, so no read leaves the buffer.
-        let off = _mm512_min_epi32(idx, k.last);
-        let sh = _mm512_slli_epi32::<3>(_mm512_sub_epi32(idx, off));
-        let t = _mm512_mask_i32gather_epi32::<1>(zero, active & !b, off, k.data);
-        _mm512_srlv_epi32(t, sh)
+        // The texel in the low byte of the word at byte idx (its upper bytes ignored).
+        word_at(k, idx, active & !b)
     } else {
         _mm512_mask_i32gather_epi32::<4>(zero, active & !b, idx, k.data)
     };
