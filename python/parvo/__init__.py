@@ -45,6 +45,23 @@ def procedural_texture(size: int = 2048) -> npt.NDArray[np.uint8]:
     return _parvo.procedural_texture(int(size))
 
 
+def release_storage() -> int:
+    """Free the texel storage that dropped textures keep for reuse.
+
+    A texture's storage (its pyramid: 64 MB for a 4000x3000 RGB uint8 image,
+    256 MB in float32) goes to a bounded pool when the texture is dropped, and
+    the next texture of about the same size and dtype takes it back, so
+    repeated warps of big images skip the kernel's zeroing of fresh pages.
+    The pool keeps at most two buffers per dtype and 1 GiB in all.
+
+    Returns
+    -------
+    int
+        The bytes freed.
+    """
+    return int(_parvo.release_storage())
+
+
 def _bench_native(texture: Texture, uv: npt.ArrayLike, duv_dx: Optional[npt.ArrayLike] = None,
                   duv_dy: Optional[npt.ArrayLike] = None, filter: str = "trilinear", repeats: int = 1) -> float:
     """Median seconds per call of the Rust batch sampler on these arrays, timed
@@ -58,7 +75,8 @@ def _bench_native(texture: Texture, uv: npt.ArrayLike, duv_dx: Optional[npt.Arra
     return float(_parvo._bench_native(texture._core, u, dx, dy, filter, int(repeats)))
 
 
-__all__ = ["Texture", "FILTERS", "WRAPS", "MIP_FILTERS", "procedural_texture", "scenes", "__version__"]
+__all__ = ["Texture", "FILTERS", "WRAPS", "MIP_FILTERS", "procedural_texture", "release_storage", "scenes",
+           "__version__"]
 __all__ += ["Camera", "GBuffer", "Scene", "Surface", "rasterize", "render", "to_srgb8", "default_texture",
             "RENDER_MODES", "DERIVATIVES", "CULL_MODES", "SCENES"]
 __all__ += ["load_scene", "SceneFile", "SCENE_FILE_FORMATS"]

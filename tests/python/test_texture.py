@@ -235,3 +235,31 @@ def test_open_png_defaults_to_srgb(tmp_path):
     assert t.srgb and (t.width, t.height, t.channels) == (30, 20, 3)
     np.testing.assert_allclose(t.level(0), parvo.Texture(a, srgb=True).level(0))
     assert not parvo.Texture.open(p, srgb=False).srgb
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+def test_release_storage_frees_what_dropped_textures_parked(dtype):
+    """A dropped texture's storage is parked for reuse (8-bit, 16-bit and float
+    alike) and ``release_storage`` frees it; a reused buffer gives the same texels."""
+    import gc
+    parvo.release_storage()
+    a = (np.arange(1100 * 1000 * 3) % 251).astype(dtype).reshape(1000, 1100, 3)
+    if dtype == np.float32:
+        a /= 251
+    t = parvo.Texture(a)
+    want = [t.level(k) for k in range(t.level_count)]
+    del t
+    gc.collect()
+    stored = 4 * np.dtype(dtype).itemsize  # RGB is stored as RGBA
+    level0 = 1100 * 1000 * stored
+    parked = parvo.release_storage()
+    assert level0 < parked < 2 * level0, "the pyramid's storage was parked"
+    assert parvo.release_storage() == 0, "and freed"
+    # Parked storage comes back with another texture's values: every one is overwritten.
+    parvo.Texture(np.full_like(a, 7))
+    gc.collect()
+    t = parvo.Texture(a)
+    for k, w in enumerate(want):
+        np.testing.assert_array_equal(t.level(k), w, err_msg=f"level {k}")
+    del t
+    parvo.release_storage()

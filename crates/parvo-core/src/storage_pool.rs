@@ -5,17 +5,19 @@
 //! `clear_page_erms` under the level-0 copy. A dropped texture parks its
 //! storage here and the next build of about the same size and type takes it
 //! back (as a GPU driver recycles allocations), so repeated warps of big
-//! images skip the zeroing. Bounded: at most [`MAX_BUFFERS`] buffers and
-//! [`MAX_BYTES`] in all, whatever their type; buffers under [`MIN_BYTES`] are
-//! left to malloc.
+//! images skip the zeroing. Bounded: at most [`MAX_BUFFERS`] buffers of each
+//! type and [`MAX_BYTES`] in all (a buffer evicts only its own type's, so one
+//! kind of work keeps its buffers while another runs); buffers under
+//! [`MIN_BYTES`] are left to malloc.
 
 use crate::texture::Texels;
 use std::sync::Mutex;
 
 /// Smaller buffers come from malloc's own free lists cheaply.
 pub const MIN_BYTES: usize = 4 << 20;
-/// The most memory the pool holds (and the largest buffer it keeps).
-pub const MAX_BYTES: usize = 512 << 20;
+/// The most memory the pool holds over all types (and the largest buffer it keeps).
+pub const MAX_BYTES: usize = 1 << 30;
+/// Buffers kept per texel type (u8, u16, f32).
 pub const MAX_BUFFERS: usize = 2;
 
 /// A texel type whose buffers the pool keeps (u8, u16, f32: the `Texels` kinds).
@@ -83,9 +85,15 @@ impl Pool {
         if !(MIN_BYTES..=MAX_BYTES).contains(&bytes_of(&t)) {
             return;
         }
+        let kind = std::mem::discriminant(&t);
         self.0.push(t);
-        while self.0.len() > MAX_BUFFERS || self.bytes() > MAX_BYTES {
-            self.0.remove(0);
+        // A buffer only ever evicts its own type's, oldest first (float work does
+        // not push out 8-bit work's buffers): at most MAX_BUFFERS of the type,
+        // and within MAX_BYTES over all types, else the newcomer is not kept.
+        let same = |b: &Texels| std::mem::discriminant(b) == kind;
+        while self.0.iter().filter(|b| same(b)).count() > MAX_BUFFERS || self.bytes() > MAX_BYTES {
+            let k = self.0.iter().position(same).expect("the newcomer is of its type");
+            self.0.remove(k);
         }
     }
 
@@ -113,9 +121,12 @@ pub(crate) fn give<T: Element>(v: Vec<T>) {
     spare().give(T::park(v))
 }
 
-/// Free every parked buffer (the memory goes back to the system).
-pub fn release() {
-    spare().0.clear();
+/// Free every parked buffer (the memory goes back to the system); returns the bytes freed.
+pub fn release() -> usize {
+    let mut p = spare();
+    let n = p.bytes();
+    p.0.clear();
+    n
 }
 
 /// Bytes parked now.
@@ -193,12 +204,18 @@ mod tests {
             MAX_BUFFERS,
             "nor one over MAX_BYTES in 16-bit elements"
         );
-        p.give(Texels::F32(vec![9.0f32; MAX_BYTES / 4]));
-        assert_eq!(
-            p.0.len(),
-            1,
-            "the total stays within MAX_BYTES, counted in bytes"
-        );
+        // Other types have their own MAX_BUFFERS: a float buffer evicts no 8-bit one.
+        p.give(Texels::F32(vec![3.0f32; MIN_BYTES / 4]));
+        assert_eq!(p.0.len(), MAX_BUFFERS + 1);
+        assert!(matches!(&p.0[0], Texels::U8(v) if v[0] == 2), "the 8-bit buffers stay");
+        // Big buffers zeroed (calloc: their pages are never touched).
+        p.give(Texels::F32(vec![0.0f32; MAX_BYTES / 4]));
+        assert_eq!(p.0.len(), MAX_BUFFERS, "a newcomer that fits only by evicting other types is not kept");
+        assert!(p.0.iter().all(|b| matches!(b, Texels::U8(_))), "the 8-bit buffers stay");
+        assert!(p.bytes() <= MAX_BYTES);
+        p.give(Texels::U8(vec![0u8; MAX_BYTES - MIN_BYTES]));
+        assert_eq!(p.0.len(), 1, "within MAX_BYTES by evicting its own type's, oldest first");
+        assert!(matches!(&p.0[0], Texels::U8(v) if v.len() == MAX_BYTES - MIN_BYTES));
         assert!(p.bytes() <= MAX_BYTES);
     }
 }

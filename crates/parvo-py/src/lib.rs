@@ -658,6 +658,13 @@ fn jacobian_of<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
     Ok(arr.into_any())
 }
 
+/// Free the texel storage that dropped textures left for reuse
+/// (`parvo_core::storage_pool`); returns the bytes freed.
+#[pyfunction]
+fn release_storage() -> usize {
+    parvo_core::storage_pool::release()
+}
+
 /// The Jacobian (rows, cols, 2, 2) of a remap's output-to-source map, estimated
 /// from the maps (float32 or float64, both the same; the result has their dtype):
 /// `J[..., i, j]` = d(source_i)/d(output_j), source = (x, y), output = (col, row).
@@ -735,6 +742,7 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(warp_bilinear_u8, m)?)?;
     m.add_function(wrap_pyfunction!(remap_bilinear_u8, m)?)?;
     m.add_function(wrap_pyfunction!(map_jacobian, m)?)?;
+    m.add_function(wrap_pyfunction!(release_storage, m)?)?;
     m.add_function(wrap_pyfunction!(remap_coords, m)?)?;
     m.add_function(wrap_pyfunction!(procedural_texture, m)?)?;
     m.add_function(wrap_pyfunction!(_bench_native, m)?)?;
