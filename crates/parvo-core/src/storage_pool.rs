@@ -20,9 +20,8 @@ pub const MAX_BYTES: usize = 1 << 30;
 /// Buffers kept per texel type (u8, u16, f32).
 pub const MAX_BUFFERS: usize = 2;
 
-/// A texel type whose buffers the pool keeps (u8, u16, f32: the `Texels` kinds).
+/// A texel type whose buffers the pool hands out (u8, u16, f32: the `Texels` kinds).
 pub(crate) trait Element: Copy + Sized {
-    fn park(v: Vec<Self>) -> Texels;
     /// The buffer of this type, or None for another type's.
     fn unpark(t: Texels) -> Option<Vec<Self>>;
     fn len_in(t: &Texels) -> Option<usize>;
@@ -31,9 +30,6 @@ pub(crate) trait Element: Copy + Sized {
 macro_rules! element {
     ($t:ty, $kind:ident) => {
         impl Element for $t {
-            fn park(v: Vec<$t>) -> Texels {
-                Texels::$kind(v)
-            }
             fn unpark(t: Texels) -> Option<Vec<$t>> {
                 if let Texels::$kind(v) = t {
                     Some(v)
@@ -115,10 +111,11 @@ pub(crate) fn take<T: Element>(len: usize) -> Option<Vec<T>> {
     spare().take(len)
 }
 
-/// Park `v` (all its elements initialised) for a later [`take`]; small or
-/// huge buffers are dropped, and the oldest goes when the pool is full.
-pub(crate) fn give<T: Element>(v: Vec<T>) {
-    spare().give(T::park(v))
+/// Park a texture's storage (all its elements initialised) for a later
+/// [`take`]; small or huge buffers are dropped, and the oldest of the type goes
+/// when the pool is full.
+pub(crate) fn give(t: Texels) {
+    spare().give(t)
 }
 
 /// Free every parked buffer (the memory goes back to the system); returns the bytes freed.

@@ -609,11 +609,7 @@ impl Stored for f32 {
 
 impl Drop for Texture {
     fn drop(&mut self) {
-        match &mut self.texels {
-            Texels::U8(v) => crate::storage_pool::give(std::mem::take(v)),
-            Texels::U16(v) => crate::storage_pool::give(std::mem::take(v)),
-            Texels::F32(v) => crate::storage_pool::give(std::mem::take(v)),
-        }
+        crate::storage_pool::give(std::mem::replace(&mut self.texels, Texels::U8(Vec::new())));
     }
 }
 

@@ -78,6 +78,20 @@ macro_rules! i {
     };
 }
 
+/// `$m!(F)` with the plan's texel format (see [`format`]) as the constant `F`.
+macro_rules! by_format {
+    ($p:expr, $m:ident) => {
+        match format($p) {
+            F_GREY8 => $m!(F_GREY8),
+            F_RGBA16 => $m!(F_RGBA16),
+            F_F32 => $m!(F_F32),
+            F_GREY16 => $m!(F_GREY16),
+            F_GREYF => $m!(F_GREYF),
+            _ => $m!(F_RGBA8),
+        }
+    };
+}
+
 /// Sample one chunk. `uv`, the derivatives in `lod` and `out` cover the same samples.
 ///
 /// # Safety
@@ -86,7 +100,7 @@ macro_rules! i {
 pub(super) unsafe fn chunk(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> Stats {
     macro_rules! go {
         ($f:expr) => {
-            match (p.bilinear, p.srgb && $f != F_F32 && $f != F_GREYF, p.channels == 4) {
+            match (p.bilinear, p.srgb && srgb_codes($f), p.channels == 4) {
                 (false, false, false) => chunk_k::<false, false, false, { $f }>(p, uv, lod, out),
                 (false, true, false) => chunk_k::<false, true, false, { $f }>(p, uv, lod, out),
                 (true, false, false) => chunk_k::<true, false, false, { $f }>(p, uv, lod, out),
@@ -98,14 +112,7 @@ pub(super) unsafe fn chunk(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: 
             }
         };
     }
-    match format(p) {
-        F_GREY8 => go!(F_GREY8),
-        F_RGBA16 => go!(F_RGBA16),
-        F_F32 => go!(F_F32),
-        F_GREY16 => go!(F_GREY16),
-        F_GREYF => go!(F_GREYF),
-        _ => go!(F_RGBA8),
-    }
+    by_format!(p, go)
 }
 
 /// How texels are stored: RGBA8 words, grey bytes, RGBA16 (two words) or
@@ -117,6 +124,11 @@ const F_F32: u8 = 3;
 /// Grey 16-bit (2-byte texels) and grey float (one word each).
 const F_GREY16: u8 = 4;
 const F_GREYF: u8 = 5;
+
+/// Integer texels, which an sRGB texture stores encoded (float ones are kept linear).
+const fn srgb_codes(f: u8) -> bool {
+    f != F_F32 && f != F_GREYF
+}
 
 fn format(p: &Plan<'_>) -> u8 {
     match (p.scalar, p.channels) {
@@ -643,7 +655,7 @@ pub(super) unsafe fn aniso_chunk(
 ) -> (Stats, Option<CostProfile>) {
     macro_rules! an {
         ($f:expr) => {
-            match (p.srgb && $f != F_F32 && $f != F_GREYF, p.channels == 4) {
+            match (p.srgb && srgb_codes($f), p.channels == 4) {
                 (false, false) => aniso_k::<false, false, { $f }>(p, uv, lod, out),
                 (true, false) => aniso_k::<true, false, { $f }>(p, uv, lod, out),
                 (false, true) => aniso_k::<false, true, { $f }>(p, uv, lod, out),
@@ -651,14 +663,7 @@ pub(super) unsafe fn aniso_chunk(
             }
         };
     }
-    match format(p) {
-        F_GREY8 => an!(F_GREY8),
-        F_RGBA16 => an!(F_RGBA16),
-        F_F32 => an!(F_F32),
-        F_GREY16 => an!(F_GREY16),
-        F_GREYF => an!(F_GREYF),
-        _ => an!(F_RGBA8),
-    }
+    by_format!(p, an)
 }
 
 #[target_feature(enable = "avx2,fma")]

@@ -672,7 +672,8 @@ unsafe fn word_at(k: &K, at: __m512i, m: __mmask16) -> __m512i {
 
 /// The texels at wrapped column `i` of the row starting at texel `row` (row
 /// `j`, negative for the border). `BPT`: bytes per texel where they lie: 4 (a
-/// texture's 32-bit words), 3 (the direct warp's RGB image) or 1 (its grey one).
+/// texture's 32-bit words, or grey float), 3 (the direct warp's RGB image), 1
+/// (grey 8-bit), 2 (grey 16-bit), 8 (RGBA 16-bit) or 16 (RGBA float).
 #[inline(always)]
 unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
     k: &K,
