@@ -151,9 +151,20 @@ class _Source:
         return 1 if self.channels <= 2 else 3
 
     def groups(self) -> List[Tuple[int, int]]:
-        """Channel ranges that go into one texture each (a texture holds 1..4 channels)."""
+        """Channel ranges that go into one texture each: four at a time (a texture holds 1..4
+        channels), a two-channel range (grey + alpha) as two grey textures: the SIMD kernels
+        and the in-place 8-bit warp take grey, 3 and 4 channels, a 2-channel texture runs scalar."""
         c = self.channels
-        return [(a, min(a + 4, c)) for a in range(0, c, 4)]
+        out: List[Tuple[int, int]] = []
+        for a in range(0, c, 4):
+            b = min(a + 4, c)
+            out += [(a, a + 1), (a + 1, b)] if b - a == 2 else [(a, b)]
+        return out
+
+    def group_srgb(self, a: int) -> bool:
+        """Whether the texture of the group starting at channel ``a`` decodes sRGB: alpha, alone
+        in its group where grey + alpha is split, stays linear as in a 2-channel texture."""
+        return self.srgb and a < self.colour
 
     def textures(self, mipmaps: bool) -> List[Texture]:
         if self.texture is not None:
@@ -165,7 +176,7 @@ class _Source:
         for a, b in self.groups():
             part = arr if (arr.ndim == 2 or (a == 0 and b == arr.shape[2])) else arr[:, :, a:b]
             try:
-                out.append(Texture(part, srgb=self.srgb, **kw))
+                out.append(Texture(part, srgb=self.group_srgb(a), **kw))
             except ValueError as e:
                 raise ValueError(f"image: {e}") from None
         return out
@@ -880,10 +891,12 @@ def _run_native(src: _Source, rows: int, cols: int, filter: str, border_lin: npt
 
 
 def _direct_u8(src: _Source, rows: int, cols: int, filter: str, out: Optional[AnyArray],
-               run: Callable[[AnyArray, AnyArray], object]) -> Optional[AnyArray]:
+               border_lin: npt.NDArray[np.float64],
+               run: Callable[[AnyArray, AnyArray, bool, _Pad4], object]) -> Optional[AnyArray]:
     """A bilinear warp of a uint8 array into uint8 in one native pass that samples the array where
-    it lies (no texture, no copy): ``run(img (H, W, C), dst (rows * cols, C))``. None where that
-    does not apply (another filter or dtype, a ready Texture, more than 4 channels, a float ``out``)."""
+    it lies (no texture, no copy): ``run(img (H, W, C), dst (rows * cols, C), srgb, border)``, once
+    per channel group (grey + alpha: once per channel, from a copy of it). None where that does
+    not apply (another filter or dtype, a ready Texture, more than 4 channels, a float ``out``)."""
     if filter != "bilinear" or src.array is None or src.dtype != np.uint8 or src.channels > 4:
         return None
     if out is not None and not (out.dtype == np.uint8 and out.flags.c_contiguous):
@@ -891,7 +904,16 @@ def _direct_u8(src: _Source, rows: int, cols: int, filter: str, out: Optional[An
     c = src.channels
     shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, c)
     result = out if out is not None else np.empty(shape, np.uint8)
-    run(np.ascontiguousarray(src.array).reshape(src.height, src.width, c), result.reshape(rows * cols, c))
+    img = np.ascontiguousarray(src.array).reshape(src.height, src.width, c)
+    flat = result.reshape(rows * cols, c)
+    groups = src.groups()
+    if len(groups) == 1:
+        run(img, flat, src.srgb, _pad4(border_lin))
+        return result
+    for a, b in groups:
+        part = np.empty((rows * cols, b - a), np.uint8)
+        run(np.ascontiguousarray(img[:, :, a:b]), part, src.group_srgb(a), _pad4(border_lin[a:b]))
+        flat[:, a:b] = part
     return result
 
 
@@ -899,17 +921,15 @@ def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
                      border_lin: npt.NDArray[np.float64], mlist: List[List[float]], side: float,
                      out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` for the projective map ``mlist`` (output pixel -> source pixel)."""
-    lin = _pad4(border_lin)
-    return _direct_u8(src, rows, cols, filter, out, lambda img, dst: _parvo.warp_bilinear_u8(
-        img, mlist, rows, cols, side, wrap, wrap, lin, lin, src.srgb, dst))
+    return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.warp_bilinear_u8(
+        img, mlist, rows, cols, side, wrap, wrap, lin, lin, srgb, dst))
 
 
 def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str,
                   border_lin: npt.NDArray[np.float64], uv: F32, out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` at the given coordinates (uv NaN where a pixel has no source point)."""
-    lin = _pad4(border_lin)
-    return _direct_u8(src, rows, cols, filter, out, lambda img, dst: _parvo.remap_bilinear_u8(
-        img, uv, wrap, wrap, lin, lin, src.srgb, dst))
+    return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.remap_bilinear_u8(
+        img, uv, wrap, wrap, lin, lin, srgb, dst))
 
 
 def _block_view(co: _Coords, cols: int) -> Callable[[int, int], _Coords]:
@@ -1046,7 +1066,8 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
 
     Notes
     -----
-    The image becomes one parvo texture per call (one per 4 channels); its
+    The image becomes one parvo texture per call (one per 4 channels; grey +
+    alpha two grey textures, alpha linear, for the grey kernels); its
     mip pyramid is built only when the filter reads mip levels and some
     footprint is above one texel (``parvo.Texture(..., mipmaps=False)``
     otherwise). Source coordinates become normalised texture coordinates

@@ -423,6 +423,40 @@ def test_grey_warps_as_one_channel_of_rgb(rng, filter, srgb):
 
 
 @pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+@pytest.mark.parametrize("srgb", [None, True, False])
+def test_grey_alpha_warps_as_two_grey_warps(rng, filter, dtype, srgb):
+    # An array's grey + alpha is filtered as two grey images (the grey kernels): grey decoded
+    # from sRGB where srgb=True (None: only RGB/RGBA uint8 is sRGB), alpha always linear, as in a
+    # 2-channel Texture. Every border, the projective warp and remap of its maps.
+    if srgb is True and dtype != np.uint8:
+        return
+    img = rng.integers(0, 65536, (120, 160, 2)).astype(dtype)
+    if dtype == np.uint8:
+        img = (img >> 8).astype(np.uint8)
+    elif dtype == np.float32:
+        img = img.astype(np.float32) / 65535.0
+    grey_srgb = bool(srgb)
+    H = np.array([[0.35, 0.05, 4.0], [0.02, 0.5, 1.0], [2.5e-3, 1e-3, 1.0]])
+    g, a = np.ascontiguousarray(img[..., 0]), np.ascontiguousarray(img[..., 1])
+    mx, my = homography_maps(np.linalg.inv(H), 75, 100)
+    for border in pw.BORDERS:
+        kw = dict(filter=filter, border=border, cval=0.25 if dtype == np.float32 else 77)
+        la = parvo.warp_perspective(img, H, (75, 100), srgb=srgb, **kw)
+        assert la.shape == (75, 100, 2) and la.dtype == dtype
+        np.testing.assert_array_equal(la[..., 0], parvo.warp_perspective(g, H, (75, 100), srgb=grey_srgb, **kw))
+        np.testing.assert_array_equal(la[..., 1], parvo.warp_perspective(a, H, (75, 100), srgb=False, **kw))
+        rm = parvo.remap(img, mx, my, srgb=srgb, **kw)
+        np.testing.assert_array_equal(rm[..., 0], parvo.remap(g, mx, my, srgb=grey_srgb, **kw))
+        np.testing.assert_array_equal(rm[..., 1], parvo.remap(a, mx, my, srgb=False, **kw))
+    # The same values as a ready 2-channel Texture (the scalar reference) within rounding.
+    tex = parvo.Texture(img, srgb=grey_srgb)
+    ref = parvo.warp_perspective(tex, H, (75, 100), filter=filter).astype(np.float64)
+    d = np.abs(parvo.warp_perspective(img, H, (75, 100), srgb=srgb, filter=filter) - ref)
+    assert d.max() <= (1.0 if dtype != np.float32 else 1e-5), float(d.max())
+
+
+@pytest.mark.parametrize("filter", present("bilinear", "trilinear", "aniso"))
 @pytest.mark.parametrize("dtype", [np.uint16, np.float32])
 def test_grey_16bit_and_float_warp_as_one_channel_of_rgb(rng, filter, dtype):
     # Grey 16-bit (2-byte fetch) and grey float kernels against channel 1 of the RGB ones.
@@ -776,10 +810,10 @@ def test_native_ewa_identity_is_exact(rng):
 
 def _same_as_texture_path(a, b, channels, msg):
     """The in-place result against a ready Texture's: byte for byte where both run the same SIMD
-    kernel (RGB, RGBA; 2 channels take the texture path in both); a grey texture is sampled by
-    the scalar reference, which agrees with the kernels to a few ulp, so within 1 code there and
-    on at most 1 % of the values."""
-    if channels not in (0, 1):
+    kernel (RGB, RGBA); a grey or grey + alpha texture is sampled by the scalar reference (an
+    array's grey + alpha runs as two grey warps), which agrees with the kernels to a few ulp, so
+    within 1 code there and on at most 1 % of the values."""
+    if channels not in (0, 1, 2):
         np.testing.assert_array_equal(a, b, err_msg=msg)
         return
     d = np.abs(a.astype(np.int16) - b.astype(np.int16))
