@@ -168,9 +168,11 @@ def remap_maps(M, rows, cols):
 
 def format_arrays(img):
     """The photograph as the other input formats of the warps: grey uint8 (its green channel,
-    sRGB), RGB uint16 (x 257, linear as parvo takes uint16) and RGB float32 (/ 255, linear)."""
-    return {"grey u8": np.ascontiguousarray(img[..., 1]), "RGB u16": img.astype(np.uint16) * 257,
-            "RGB f32": img.astype(np.float32) / 255.0}
+    sRGB), grey + alpha uint8 (green, and red as alpha), RGB uint16 (x 257, linear as parvo
+    takes uint16) and RGB float32 (/ 255, linear)."""
+    return {"grey u8": np.ascontiguousarray(img[..., 1]),
+            "grey+alpha u8": np.ascontiguousarray(img[..., 1::-1]),
+            "RGB u16": img.astype(np.uint16) * 257, "RGB f32": img.astype(np.float32) / 255.0}
 
 
 def rows_for(img, H, rows, cols):
