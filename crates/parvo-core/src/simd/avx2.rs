@@ -480,6 +480,10 @@ unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
     let zero = _mm256_setzero_si256();
     let b = if k.border_on { _mm256_srai_epi32::<31>(_mm256_or_si256(i, j)) } else { zero };
     let m = _mm256_andnot_si256(b, active);
+    if _mm256_testz_si256(m, m) == 1 {
+        // Every lane is border (or inactive): no fetch (a gather costs as much masked off).
+        return k.border;
+    }
     let mut px = match F {
         // The texel in the low byte of the word at byte idx (its upper bytes ignored).
         F_GREY8 => decode::<SRGB, A>(k, word_at(k, idx, m)),
@@ -550,6 +554,45 @@ unsafe fn lerp4<const A: bool>(t: __m256, a: [__m256; 4], b: [__m256; 4]) -> [__
     r
 }
 
+/// Grey texels `i0` and `i1` of the row starting at texel `row` (row `j`): one
+/// unaligned word in the lanes of `side` (i1 = i0 + 1, both inside) where the
+/// row is inside too, the two texels' own fetches in the other active lanes.
+#[inline(always)]
+unsafe fn grey_pair<const SRGB: bool, const A: bool, const F: u8>(
+    k: &K,
+    row: __m256i,
+    i0: __m256i,
+    j: __m256i,
+    i1: __m256i,
+    active: __m256i,
+    side: __m256i,
+) -> ([__m256; 4], [__m256; 4]) {
+    let m = _mm256_andnot_si256(_mm256_srai_epi32::<31>(j), _mm256_and_si256(active, side));
+    let at = _mm256_add_epi32(row, i0);
+    let z = _mm256_setzero_ps();
+    let (mut a, mut b) = if F == F_GREY8 {
+        // Bytes 0 and 1 of the word: decode's first two channels.
+        let px = decode::<SRGB, A>(k, word_at(k, at, m));
+        ([px[0], z, z, z], [px[1], z, z, z])
+    } else {
+        let w = word_at(k, _mm256_slli_epi32::<1>(at), m);
+        let (lo, hi) = (_mm256_and_si256(w, i!(0xffff)), _mm256_srli_epi32::<16>(w));
+        if SRGB {
+            ([_mm256_i32gather_ps::<4>(k.lut, lo), z, z, z], [_mm256_i32gather_ps::<4>(k.lut, hi), z, z, z])
+        } else {
+            ([_mm256_cvtepi32_ps(lo), z, z, z], [_mm256_cvtepi32_ps(hi), z, z, z])
+        }
+    };
+    let rest = _mm256_andnot_si256(m, active);
+    if _mm256_testz_si256(rest, rest) == 0 {
+        let (x, y) = (texel::<SRGB, A, F>(k, row, i0, j, rest), texel::<SRGB, A, F>(k, row, i1, j, rest));
+        let rf = _mm256_castsi256_ps(rest);
+        a[0] = _mm256_blendv_ps(a[0], x[0], rf);
+        b[0] = _mm256_blendv_ps(b[0], y[0], rf);
+    }
+    (a, b)
+}
+
 /// One level's reconstruction at reduced (u, v).
 #[inline(always)]
 unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>(
@@ -572,10 +615,24 @@ unsafe fn recon<const BIL: bool, const SRGB: bool, const A: bool, const F: u8>(
         let j1w = wrap(k.wv, k.pow2, _mm256_add_epi32(j0, one), lv.h);
         let r0 = _mm256_add_epi32(lv.off, _mm256_mullo_epi32(j0w, lv.w));
         let r1 = _mm256_add_epi32(lv.off, _mm256_mullo_epi32(j1w, lv.w));
-        let c00 = texel::<SRGB, A, F>(k, r0, i0w, j0w, active);
-        let c10 = texel::<SRGB, A, F>(k, r0, i1w, j0w, active);
-        let c01 = texel::<SRGB, A, F>(k, r1, i0w, j1w, active);
-        let c11 = texel::<SRGB, A, F>(k, r1, i1w, j1w, active);
+        let (c00, c10, c01, c11) = if F == F_GREY8 || F == F_GREY16 {
+            // Grey bytes / 16-bit words: where i1 is i0 + 1 (not at a wrap seam, a
+            // clamped edge or the border) both texels of a row are in one word.
+            let side = _mm256_andnot_si256(
+                _mm256_srai_epi32::<31>(i0w),
+                _mm256_cmpeq_epi32(i1w, _mm256_add_epi32(i0w, one)),
+            );
+            let (c00, c10) = grey_pair::<SRGB, A, F>(k, r0, i0w, j0w, i1w, active, side);
+            let (c01, c11) = grey_pair::<SRGB, A, F>(k, r1, i0w, j1w, i1w, active, side);
+            (c00, c10, c01, c11)
+        } else {
+            (
+                texel::<SRGB, A, F>(k, r0, i0w, j0w, active),
+                texel::<SRGB, A, F>(k, r0, i1w, j0w, active),
+                texel::<SRGB, A, F>(k, r1, i0w, j1w, active),
+                texel::<SRGB, A, F>(k, r1, i1w, j1w, active),
+            )
+        };
         let r0 = lerp4::<A>(s, c00, c10);
         let r1 = lerp4::<A>(s, c01, c11);
         lerp4::<A>(t, r0, r1)

@@ -685,6 +685,10 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
     let idx = _mm512_add_epi32(row, i);
     let zero = _mm512_setzero_si512();
     let b = if k.border_on { _mm512_cmplt_epi32_mask(_mm512_or_si512(i, j), zero) } else { 0 };
+    if active & !b == 0 {
+        // Every lane is border (or inactive): no fetch (a gather costs as much masked off).
+        return k.border;
+    }
     if BPT == 8 || BPT == 16 || BPT == 2 || DEC == DEC_F32 {
         let m = active & !b;
         let mut px = match BPT {
@@ -806,6 +810,44 @@ unsafe fn lerp4<const A: bool>(t: __m512, a: [__m512; 4], b: [__m512; 4]) -> [__
     r
 }
 
+/// Grey texels `i0` and `i1` of the row starting at texel `row` (row `j`): one
+/// unaligned word in the lanes of `side` (i1 = i0 + 1, both inside) where the
+/// row is inside too, the two texels' own fetches in the other active lanes.
+#[inline(always)]
+unsafe fn grey_pair<const DEC: u8, const A: bool, const BPT: u8>(
+    k: &K,
+    row: __m512i,
+    i0: __m512i,
+    j: __m512i,
+    i1: __m512i,
+    active: __mmask16,
+    side: __mmask16,
+) -> ([__m512; 4], [__m512; 4]) {
+    let m = active & side & _mm512_cmpge_epi32_mask(j, _mm512_setzero_si512());
+    let at = _mm512_add_epi32(row, i0);
+    let z = _mm512_setzero_ps();
+    let (mut a, mut b) = if BPT == 1 {
+        // Bytes 0 and 1 of the word: decode's first two channels.
+        let px = decode::<DEC, A>(k, word_at(k, at, m));
+        ([px[0], z, z, z], [px[1], z, z, z])
+    } else {
+        let w = word_at(k, _mm512_slli_epi32::<1>(at), m);
+        let (lo, hi) = (_mm512_and_si512(w, i!(0xffff)), _mm512_srli_epi32::<16>(w));
+        if DEC == DEC_SRGB16 {
+            ([_mm512_i32gather_ps::<4>(lo, k.lut), z, z, z], [_mm512_i32gather_ps::<4>(hi, k.lut), z, z, z])
+        } else {
+            ([_mm512_cvtepi32_ps(lo), z, z, z], [_mm512_cvtepi32_ps(hi), z, z, z])
+        }
+    };
+    let rest = active & !m;
+    if rest != 0 {
+        let (x, y) = (texel::<DEC, A, BPT>(k, row, i0, j, rest), texel::<DEC, A, BPT>(k, row, i1, j, rest));
+        a[0] = _mm512_mask_mov_ps(a[0], rest, x[0]);
+        b[0] = _mm512_mask_mov_ps(b[0], rest, y[0]);
+    }
+    (a, b)
+}
+
 #[inline(always)]
 unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, const BPT: u8>(
     k: &K,
@@ -827,10 +869,22 @@ unsafe fn recon<const BIL: bool, const DEC: u8, const A: bool, const RP: bool, c
         let j1w = wrap::<RP>(k.wv, k.pow2, _mm512_add_epi32(j0, one), lv.h);
         let r0 = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(j0w, lv.w));
         let r1 = _mm512_add_epi32(lv.off, _mm512_mullo_epi32(j1w, lv.w));
-        let c00 = texel::<DEC, A, BPT>(k, r0, i0w, j0w, active);
-        let c10 = texel::<DEC, A, BPT>(k, r0, i1w, j0w, active);
-        let c01 = texel::<DEC, A, BPT>(k, r1, i0w, j1w, active);
-        let c11 = texel::<DEC, A, BPT>(k, r1, i1w, j1w, active);
+        let (c00, c10, c01, c11) = if BPT == 1 || BPT == 2 {
+            // Grey bytes / 16-bit words: where i1 is i0 + 1 (not at a wrap seam, a
+            // clamped edge or the border) both texels of a row are in one word.
+            let side = _mm512_cmpeq_epi32_mask(i1w, _mm512_add_epi32(i0w, one))
+                & _mm512_cmpge_epi32_mask(i0w, _mm512_setzero_si512());
+            let (c00, c10) = grey_pair::<DEC, A, BPT>(k, r0, i0w, j0w, i1w, active, side);
+            let (c01, c11) = grey_pair::<DEC, A, BPT>(k, r1, i0w, j1w, i1w, active, side);
+            (c00, c10, c01, c11)
+        } else {
+            (
+                texel::<DEC, A, BPT>(k, r0, i0w, j0w, active),
+                texel::<DEC, A, BPT>(k, r0, i1w, j0w, active),
+                texel::<DEC, A, BPT>(k, r1, i0w, j1w, active),
+                texel::<DEC, A, BPT>(k, r1, i1w, j1w, active),
+            )
+        };
         let r0 = lerp4::<A>(s, c00, c10);
         let r1 = lerp4::<A>(s, c01, c11);
         lerp4::<A>(t, r0, r1)
