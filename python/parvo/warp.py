@@ -1081,7 +1081,8 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     Jacobian there too (crates/parvo-core/src/warp.rs). A ``"bilinear"``
     remap of a uint8 array into uint8 builds no texture where the CPU has
     AVX-512 with VBMI: the array is sampled where it lies, byte for byte as
-    the texture path would.
+    the texture path would for RGB and RGBA (grey and grey + alpha: within
+    1 code of it).
 
     Examples
     --------
@@ -1199,8 +1200,9 @@ def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequen
     A ``"bilinear"`` warp of a uint8 array into uint8 builds no texture: on
     CPUs with AVX-512 (and VBMI) it samples the array where it lies, with
     the source points, the filter and the 8-bit encoding in one pass; the
-    result is byte for byte the texture path's (a ``parvo.Texture(img,
-    mipmaps=False)`` passed as ``image`` takes that path).
+    result is byte for byte the texture path's for RGB and RGBA (a
+    ``parvo.Texture(img, mipmaps=False)`` passed as ``image`` takes that
+    path; grey and grey + alpha agree with it within 1 code).
 
     Examples
     --------
