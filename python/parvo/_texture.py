@@ -139,8 +139,9 @@ class Texture:
     8-bit textures stay 8 bits per channel in memory (RGB is padded to RGBA
     so that a texel is one 32-bit word); the whole pyramid costs at most 4/3
     of level 0. Levels of sRGB textures are computed in linear light and
-    stored encoded again, as GPUs do. Grey, RGB and RGBA textures are
-    sampled by SIMD kernels where the CPU has AVX2 or AVX-512; a 2-channel
+    stored encoded again, as GPUs do. On grey, RGB and RGBA textures the GL
+    filters and ``aniso`` run SIMD kernels where the CPU has AVX2 or
+    AVX-512 (the other filters run the scalar reference); a 2-channel
     (grey + alpha) texture runs the scalar reference (bench/warp.py's facade
     with ``aniso``: 2.4x the time of two grey textures, which is how the warp
     functions take a grey + alpha image).
