@@ -153,8 +153,11 @@ class _Source:
     def groups(self) -> List[Tuple[int, int]]:
         """Channel ranges that go into one texture each: four at a time (a texture holds 1..4
         channels), a two-channel range (grey + alpha) as two grey textures: the SIMD kernels
-        and the in-place 8-bit warp take grey, 3 and 4 channels, a 2-channel texture runs scalar."""
+        and the in-place 8-bit warp take grey, 3 and 4 channels, a 2-channel texture runs scalar.
+        A ready Texture is one group."""
         c = self.channels
+        if self.texture is not None:
+            return [(0, c)]
         out: List[Tuple[int, int]] = []
         for a in range(0, c, 4):
             b = min(a + 4, c)
@@ -736,20 +739,27 @@ def _sample_texture(tex: Texture, co: _Coords, filter: str, wrap: str, border: S
     tex.sample(co.uv, co.dx, co.dy, filter=filter, wrap=wrap, border=border, out=out)
 
 
+def _fill_groups(groups: List[Tuple[int, int]], flat: AnyArray, one: Callable[[int, int, AnyArray], object]) -> None:
+    """``one(a, b, dst)`` fills dst, (n, b - a), with channels a..b of ``flat`` (n, C): straight
+    into ``flat`` where there is one group, else through a contiguous part per group."""
+    if len(groups) == 1:
+        one(groups[0][0], groups[0][1], flat)
+        return
+    for a, b in groups:
+        part = np.empty((flat.shape[0], b - a), flat.dtype)
+        one(a, b, part)
+        flat[:, a:b] = part
+
+
 def _sample(src: _Source, textures: List[Texture], co: _Coords, filter: str, wrap: str,
             border_lin: npt.NDArray[np.float64]) -> F32:
     n = co.uv.shape[0]
     c = src.channels
     res = np.empty((n, c), np.float32)
-    groups = src.groups() if src.texture is None else [(0, c)]
-    for (a, b), tex in zip(groups, textures):
-        border = [float(x) for x in border_lin[a:b]]
-        if len(groups) == 1:
-            _sample_texture(tex, co, filter, wrap, border, res)
-        else:
-            part = np.empty((n, b - a), np.float32)
-            _sample_texture(tex, co, filter, wrap, border, part)
-            res[:, a:b] = part
+    groups = src.groups()
+    tex = dict(zip(groups, textures))
+    _fill_groups(groups, res, lambda a, b, dst: _sample_texture(
+        tex[a, b], co, filter, wrap, [float(x) for x in border_lin[a:b]], dst))
     if co.invalid is not None:
         np.copyto(res, border_lin.astype(np.float32), where=co.invalid[:, None])
     return res
@@ -872,16 +882,10 @@ def _run_native(src: _Source, rows: int, cols: int, filter: str, border_lin: npt
         result: AnyArray = out
     else:
         result = np.empty(shape, kind)
-    n, c = rows * cols, src.channels
-    groups = src.groups() if src.texture is None else [(0, c)]
-    for (a, b), tex in zip(groups, textures):
-        lin = border_lin[a:b]
-        if len(groups) == 1:
-            one(tex._core, _pad4(lin), _pad4(lin), ewa_rule, result.reshape(n, c), scale)
-        else:
-            part = np.empty((n, b - a), kind)
-            one(tex._core, _pad4(lin), _pad4(lin), ewa_rule, part, scale)
-            result.reshape(n, c)[:, a:b] = part
+    groups = src.groups()
+    tex = dict(zip(groups, textures))
+    _fill_groups(groups, result.reshape(rows * cols, src.channels), lambda a, b, dst: one(
+        tex[a, b]._core, _pad4(border_lin[a:b]), _pad4(border_lin[a:b]), ewa_rule, dst, scale))
     if out is not None and result is not out:
         np.copyto(out, result, casting="unsafe")
         return out
@@ -905,15 +909,9 @@ def _direct_u8(src: _Source, rows: int, cols: int, filter: str, out: Optional[An
     shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, c)
     result = out if out is not None else np.empty(shape, np.uint8)
     img = np.ascontiguousarray(src.array).reshape(src.height, src.width, c)
-    flat = result.reshape(rows * cols, c)
-    groups = src.groups()
-    if len(groups) == 1:
-        run(img, flat, src.srgb, _pad4(border_lin))
-        return result
-    for a, b in groups:
-        part = np.empty((rows * cols, b - a), np.uint8)
-        run(np.ascontiguousarray(img[:, :, a:b]), part, src.group_srgb(a), _pad4(border_lin[a:b]))
-        flat[:, a:b] = part
+    _fill_groups(src.groups(), result.reshape(rows * cols, c), lambda a, b, dst: run(
+        img if b - a == c else np.ascontiguousarray(img[:, :, a:b]), dst, src.group_srgb(a),
+        _pad4(border_lin[a:b])))
     return result
 
 

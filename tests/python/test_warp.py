@@ -429,8 +429,6 @@ def test_grey_alpha_warps_as_two_grey_warps(rng, filter, dtype, srgb):
     # An array's grey + alpha is filtered as two grey images (the grey kernels): grey decoded
     # from sRGB where srgb=True (None: only RGB/RGBA uint8 is sRGB), alpha always linear, as in a
     # 2-channel Texture. Every border, the projective warp and remap of its maps.
-    if srgb is True and dtype != np.uint8:
-        return
     img = rng.integers(0, 65536, (120, 160, 2)).astype(dtype)
     if dtype == np.uint8:
         img = (img >> 8).astype(np.uint8)

@@ -503,8 +503,7 @@ unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
         F_GREY16 => {
             // The texel in the low half of the word at byte 2 idx.
             let code = _mm256_and_si256(word_at(k, _mm256_slli_epi32::<1>(idx), m), i!(0xffff));
-            let v = if SRGB { _mm256_i32gather_ps::<4>(k.lut, code) } else { _mm256_cvtepi32_ps(code) };
-            [v, _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()]
+            [grey16::<SRGB>(k, code), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()]
         }
         F_GREYF => {
             let v = _mm256_mask_i32gather_ps::<4>(_mm256_setzero_ps(), k.data as *const f32, idx, _mm256_castsi256_ps(m));
@@ -528,6 +527,16 @@ unsafe fn texel<const SRGB: bool, const A: bool, const F: u8>(
         }
     }
     px
+}
+
+/// 16-bit grey codes (0..65535 in 32-bit lanes) to filterable values.
+#[inline(always)]
+unsafe fn grey16<const SRGB: bool>(k: &K, code: __m256i) -> __m256 {
+    if SRGB {
+        _mm256_i32gather_ps::<4>(k.lut, code)
+    } else {
+        _mm256_cvtepi32_ps(code)
+    }
 }
 
 /// RGBA8 words to linear floats.
@@ -577,11 +586,7 @@ unsafe fn grey_pair<const SRGB: bool, const A: bool, const F: u8>(
     } else {
         let w = word_at(k, _mm256_slli_epi32::<1>(at), m);
         let (lo, hi) = (_mm256_and_si256(w, i!(0xffff)), _mm256_srli_epi32::<16>(w));
-        if SRGB {
-            ([_mm256_i32gather_ps::<4>(k.lut, lo), z, z, z], [_mm256_i32gather_ps::<4>(k.lut, hi), z, z, z])
-        } else {
-            ([_mm256_cvtepi32_ps(lo), z, z, z], [_mm256_cvtepi32_ps(hi), z, z, z])
-        }
+        ([grey16::<SRGB>(k, lo), z, z, z], [grey16::<SRGB>(k, hi), z, z, z])
     };
     let rest = _mm256_andnot_si256(m, active);
     if _mm256_testz_si256(rest, rest) == 0 {

@@ -697,8 +697,7 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
             2 => {
                 // Grey 16-bit: the texel in the low half of the word at byte 2 idx.
                 let code = _mm512_and_si512(word_at(k, _mm512_slli_epi32::<1>(idx), m), i!(0xffff));
-                let v = if DEC == DEC_SRGB16 { _mm512_i32gather_ps::<4>(code, k.lut) } else { _mm512_cvtepi32_ps(code) };
-                [v, _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()]
+                [grey16::<DEC>(k, code), _mm512_setzero_ps(), _mm512_setzero_ps(), _mm512_setzero_ps()]
             }
             // Grey float: the texel is the word.
             _ => {
@@ -734,6 +733,16 @@ unsafe fn texel<const DEC: u8, const A: bool, const BPT: u8>(
         }
     }
     px
+}
+
+/// 16-bit grey codes (0..65535 in 32-bit lanes) to filterable values.
+#[inline(always)]
+unsafe fn grey16<const DEC: u8>(k: &K, code: __m512i) -> __m512 {
+    if DEC == DEC_SRGB16 {
+        _mm512_i32gather_ps::<4>(code, k.lut)
+    } else {
+        _mm512_cvtepi32_ps(code)
+    }
 }
 
 /// 16 texels of a 16-bit texture (four channels, 8 bytes each) by two 64-bit
@@ -833,11 +842,7 @@ unsafe fn grey_pair<const DEC: u8, const A: bool, const BPT: u8>(
     } else {
         let w = word_at(k, _mm512_slli_epi32::<1>(at), m);
         let (lo, hi) = (_mm512_and_si512(w, i!(0xffff)), _mm512_srli_epi32::<16>(w));
-        if DEC == DEC_SRGB16 {
-            ([_mm512_i32gather_ps::<4>(lo, k.lut), z, z, z], [_mm512_i32gather_ps::<4>(hi, k.lut), z, z, z])
-        } else {
-            ([_mm512_cvtepi32_ps(lo), z, z, z], [_mm512_cvtepi32_ps(hi), z, z, z])
-        }
+        ([grey16::<DEC>(k, lo), z, z, z], [grey16::<DEC>(k, hi), z, z, z])
     };
     let rest = active & !m;
     if rest != 0 {
