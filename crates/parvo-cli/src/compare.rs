@@ -65,6 +65,7 @@ fn options(a: &CompareArgs, mode: Mode, filter: Filter, spp: u32) -> RenderOptio
         legend: true,
         seed: a.seed,
         band_rows: 0,
+        backend: crate::backend(),
     }
 }
 

@@ -136,6 +136,13 @@ impl From<parvo_core::Error> for Fail {
     }
 }
 
+/// The sampling backend of this process: `PARVO_BACKEND` (`auto`, `scalar`,
+/// `avx2`, `avx512`) read once; unset or unknown names mean `auto`.
+pub(crate) fn backend() -> parvo_core::Backend {
+    static B: std::sync::OnceLock<parvo_core::Backend> = std::sync::OnceLock::new();
+    *B.get_or_init(|| parvo_core::Backend::from_env().unwrap_or_default())
+}
+
 /// Run the command line `args` (the first item is the program name) and
 /// return the exit status: 0 success, 1 a file problem, 2 bad usage. Used by
 /// the `parvo` binary and by the Python package's `parvo` entry point.

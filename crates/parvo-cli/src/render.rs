@@ -122,6 +122,7 @@ pub(crate) fn run(a: &RenderArgs) -> Result<(), Fail> {
             legend: !a.no_legend,
             seed: a.seed,
             band_rows: 0,
+            backend: crate::backend(),
         };
         let bar = Progress::new(&p.label);
         let t0 = Instant::now();

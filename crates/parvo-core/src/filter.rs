@@ -6,6 +6,7 @@ use std::str::FromStr;
 
 /// A texture filter, named as in `parvo.FILTERS` (vocabulary order).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum Filter {
     /// One texel of level 0 (GL NEAREST).
     Nearest,
@@ -39,6 +40,7 @@ pub enum Filter {
 
 /// How texels are read inside one level (the GL filters and the cubics).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Reconstruction {
     Nearest,
     Bilinear,

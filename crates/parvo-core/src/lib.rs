@@ -1,34 +1,60 @@
 //! parvo-core: the texture-filtering engine. Pure computation: textures
 //! (8/16-bit and float, sRGB), Vulkan wrap modes, mip pyramids, level of detail
 //! from derivatives, the GL filter set, the cubics, the footprint filters
-//! (aniso, aniso-ellipse, ewa, sat, supersample), and exact cost counters.
+//! (aniso, aniso-ellipse, ewa, sat, supersample), exact cost counters, and
+//! image warps built on them.
 //!
-//! Conventions (shared/docs/mission.md): (u, v) normalised to [0, 1], texel
+//! Conventions (docs/conventions.md): (u, v) normalised to [0, 1], texel
 //! (i, j) centred at ((i + 0.5)/W, (j + 0.5)/H), row 0 at the top; derivatives
 //! in normalised units per pixel; filtering on linear values.
+//!
+//! Modules are layered; each imports only those listed before it
+//! (docs/ARCHITECTURE.md): `error`, `math`, `filter`, `wrap`, `lod`, `types`,
+//! `codec`, `footprint`, `texture`, `reference` (the scalar kernel: the spec),
+//! `simd`, `dispatch`, `warp`. Every public item has one path: the
+//! re-exports below, and the `srgb` and `warp` namespaces.
 
-pub mod error;
-pub mod filter;
-pub mod footprint;
-pub mod lod;
-pub mod map_jacobian;
-pub mod mip;
-pub mod sample;
-pub mod sat;
+mod error;
+mod math;
+mod filter;
+mod wrap;
+mod lod;
+mod types;
+mod codec;
+mod footprint;
+mod texture;
+mod reference;
 mod simd;
-pub mod srgb;
-pub mod storage_pool;
-pub mod texture;
+mod dispatch;
 pub mod warp;
-pub mod wrap;
+pub mod map_jacobian;
 
 pub use error::{Error, Result};
 pub use filter::{Filter, Footprint, MipMode, Reconstruction};
+pub use footprint::{strata, Axes};
 pub use lod::{choose_levels, fast_log2, lambda_base, LevelChoice, LodParams};
-pub use mip::PyramidFilter;
-pub use sample::{
+pub use reference::{bspline_weights, catmull_rom_weights, mitchell_netravali_weights};
+pub use texture::{
+    colour_channels, level_sizes, Level, Limits, PyramidFilter, SampleType, SatTable, Texels, Texture, TextureOptions,
+};
+pub use types::{
     Backend, Cost, CostProfile, Lod, Sampler, Stats, MAX_ANISO, MAX_EWA_TEXELS_PER_LEVEL, MAX_PROBES, MAX_SPP,
     PROBE_DENSITY_RANGE,
 };
-pub use texture::{Level, Limits, SampleType, Texels, Texture, TextureOptions};
 pub use wrap::Wrap;
+
+/// The sRGB transfer functions (IEC 61966-2-1) and their tables.
+pub mod srgb {
+    pub use crate::codec::{linear_to_srgb, linear_to_srgb16, linear_to_srgb8, srgb16_table, srgb8_table, srgb_to_linear};
+}
+
+/// Free the texel storage that dropped textures keep for reuse; returns the bytes freed.
+pub fn release_storage() -> usize {
+    texture::release()
+}
+
+/// Bytes of texel storage parked for reuse by dropped textures.
+#[must_use]
+pub fn parked_storage_bytes() -> usize {
+    texture::parked_bytes()
+}

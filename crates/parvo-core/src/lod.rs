@@ -9,6 +9,7 @@ use crate::filter::MipMode;
 /// lambda before bias and clamps: log2 of rho in texels, taken as
 /// 0.5 log2(rho^2) so that no square root is needed. rho = 0 gives -inf.
 #[inline(always)]
+#[must_use]
 pub fn lambda_base(duv_dx: [f32; 2], duv_dy: [f32; 2], width: f32, height: f32) -> f32 {
     let (ax, ay) = (duv_dx[0] * width, duv_dx[1] * height);
     let (bx, by) = (duv_dy[0] * width, duv_dy[1] * height);
@@ -36,6 +37,7 @@ pub(crate) const LOG2_C: [f32; 4] = [
 /// this order (no fused multiply-add), so both backends choose identical
 /// levels and blend weights. Keep the two in step when changing this.
 #[inline(always)]
+#[must_use]
 pub fn fast_log2(x: f32) -> f32 {
     if x.is_nan() || x < 0.0 {
         return f32::NAN;
@@ -55,47 +57,6 @@ pub fn fast_log2(x: f32) -> f32 {
     let s2 = s * s;
     let p = LOG2_C[0] + s2 * (LOG2_C[1] + s2 * (LOG2_C[2] + s2 * LOG2_C[3]));
     (e - adj) as f32 + s * p
-}
-
-/// floor(x) for f32, bit for bit IEEE floor (signed zeros, NaN, infinities
-/// included), without the libm call that the baseline x86-64 target makes
-/// for `f32::floor` (no SSE4.1 `roundss`).
-#[inline(always)]
-pub(crate) fn floor_f32(x: f32) -> f32 {
-    if x.abs() < 8388608.0 {
-        let i = x as i32 as f32;
-        let r = if i > x { i - 1.0 } else { i };
-        if r == 0.0 {
-            r.copysign(x)
-        } else {
-            r
-        }
-    } else {
-        // |x| >= 2^23 is an integer already (or NaN / infinite).
-        x
-    }
-}
-
-/// floor(x) for f64 (see [`floor_f32`]).
-#[inline(always)]
-pub(crate) fn floor_f64(x: f64) -> f64 {
-    if x.abs() < 4503599627370496.0 {
-        let i = x as i64 as f64;
-        let r = if i > x { i - 1.0 } else { i };
-        if r == 0.0 {
-            r.copysign(x)
-        } else {
-            r
-        }
-    } else {
-        x
-    }
-}
-
-/// ceil(x) for f64 (see [`floor_f32`]).
-#[inline(always)]
-pub(crate) fn ceil_f64(x: f64) -> f64 {
-    -floor_f64(-x)
 }
 
 /// Bias and clamps applied to a base lambda (GL: lambda' = lambda_base + bias,
@@ -144,6 +105,7 @@ pub enum LevelChoice {
 /// Magnification is lambda <= 0 (c = 0: every named filter magnifies with its own
 /// reconstruction). A blend weight of exactly 0 reads one level only.
 #[inline(always)]
+#[must_use]
 pub fn choose_levels(lambda: f32, mode: MipMode, max_level: u32) -> LevelChoice {
     if !(lambda > 0.0) {
         return LevelChoice::Magnify;
@@ -218,25 +180,6 @@ mod tests {
         }
         assert!(worst_lod < 1e-6, "worst error {worst_lod} for |log2 x| <= 16");
         assert!(worst < 1e-5, "worst error {worst}");
-    }
-
-    #[test]
-    fn fast_floor_is_ieee_floor() {
-        let mut v: Vec<f32> = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 8388607.5, -8388607.5, 8388608.0, 1e30, -1e30];
-        v.extend([f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE, -f32::MIN_POSITIVE, 2.9999998, -2.9999998]);
-        let mut b = 1u32;
-        while b < f32::INFINITY.to_bits() {
-            v.push(f32::from_bits(b));
-            v.push(-f32::from_bits(b));
-            b += 7919;
-        }
-        for x in v {
-            assert_eq!(floor_f32(x).to_bits(), x.floor().to_bits(), "{x}");
-            let d = x as f64 * 1.000000119;
-            assert_eq!(floor_f64(d).to_bits(), d.floor().to_bits(), "{d}");
-            assert_eq!(ceil_f64(d).to_bits(), d.ceil().to_bits(), "{d}");
-        }
-        assert!(floor_f32(f32::NAN).is_nan() && floor_f64(f64::NAN).is_nan());
     }
 
     #[test]

@@ -13,8 +13,8 @@
 
 use crate::error::{Error, Result};
 use crate::lod::lambda_base;
-use crate::sample::{Lod, Sampler, Stats};
-use crate::srgb;
+use crate::types::{Lod, Sampler, Stats};
+use crate::codec as srgb;
 use crate::texture::{colour_channels, Texture};
 use crate::Filter;
 use rayon::prelude::*;

@@ -63,8 +63,8 @@ impl Wrap {
     #[inline(always)]
     pub fn reduce(self, u: f32) -> f32 {
         match self {
-            Wrap::Repeat => u - crate::lod::floor_f32(u),
-            Wrap::MirroredRepeat => u - 2.0 * crate::lod::floor_f32(u * 0.5),
+            Wrap::Repeat => u - crate::math::floor_f32(u),
+            Wrap::MirroredRepeat => u - 2.0 * crate::math::floor_f32(u * 0.5),
             Wrap::ClampToEdge | Wrap::ClampToBorder => u.clamp(-1.0, 2.0),
             Wrap::MirrorClampToEdge => u.clamp(-2.0, 3.0),
         }

@@ -659,10 +659,10 @@ fn jacobian_of<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
 }
 
 /// Free the texel storage that dropped textures left for reuse
-/// (`parvo_core::storage_pool`); returns the bytes freed.
+/// (`parvo_core::release_storage`); returns the bytes freed.
 #[pyfunction]
 fn release_storage() -> usize {
-    parvo_core::storage_pool::release()
+    parvo_core::release_storage()
 }
 
 /// The Jacobian (rows, cols, 2, 2) of a remap's output-to-source map, estimated

@@ -27,7 +27,9 @@ use crate::font;
 use crate::gbuffer::{BandStore, GBand, NO_ID};
 use crate::raster::{check_size, CtxTable, Cull, Derivatives, Prepared, RasterOptions, Wants};
 use crate::scene::Scene;
-use parvo_core::{choose_levels, srgb, Error, Filter, LevelChoice, Lod, MipMode, Result, Sampler, Stats, Texture, Wrap};
+use parvo_core::{
+    choose_levels, srgb, strata, Axes, Backend, Error, Filter, LevelChoice, Lod, MipMode, Result, Sampler, Stats, Texture, Wrap,
+};
 use rayon::prelude::*;
 use std::fmt;
 use std::str::FromStr;
@@ -124,6 +126,8 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Rows per parallel band (0: default).
     pub band_rows: u32,
+    /// The sampling backend (the caller reads `PARVO_BACKEND`, if at all).
+    pub backend: Backend,
 }
 
 impl Default for RenderOptions {
@@ -144,6 +148,7 @@ impl Default for RenderOptions {
             legend: true,
             seed: 0,
             band_rows: 0,
+            backend: Backend::Auto,
         }
     }
 }
@@ -183,14 +188,6 @@ impl Rendered {
     pub fn texel_reads_per_pixel(&self) -> f64 {
         self.texel_reads_per_sample() * self.spp as f64
     }
-}
-
-fn add_stats(a: &mut Stats, b: &Stats) {
-    a.samples += b.samples;
-    a.texel_reads += b.texel_reads;
-    a.lerps += b.lerps;
-    a.weights += b.weights;
-    a.probes += b.probes;
 }
 
 // ---------------------------------------------------------------- colours
@@ -274,24 +271,13 @@ pub fn nearest_level(lambda: f32, last_level: u32) -> u32 {
 }
 
 /// Ratio of the singular values of [[a0, b0], [a1, b1]] (columns = the two
-/// derivative vectors): the footprint ellipse's axis ratio. 1 for a circle,
-/// infinite for a degenerate footprint; NaN for zero derivatives.
+/// derivative vectors, scaled by the texture size): the footprint ellipse's
+/// axis ratio ([`Axes`]). 1 for a circle, infinite for a degenerate
+/// footprint; NaN for zero or non-finite derivatives.
 pub fn anisotropy(a: [f32; 2], b: [f32; 2], w: f32, h: f32) -> f32 {
-    let (p, q, r, s) = ((a[0] * w) as f64, (b[0] * w) as f64, (a[1] * h) as f64, (b[1] * h) as f64);
-    let f = p * p + q * q + r * r + s * s;
-    let det = (p * s - q * r).abs();
-    if !(f > 0.0) || !f.is_finite() {
-        return f32::NAN;
-    }
-    // s1^2 + s2^2 = f, s1 s2 = det.
-    let disc = ((f * f - 4.0 * det * det).max(0.0)).sqrt();
-    let s1 = ((f + disc) * 0.5).sqrt();
-    let s2 = det / s1;
-    if s2 == 0.0 {
-        f32::INFINITY
-    } else {
-        (s1 / s2) as f32
-    }
+    let (w, h) = (w as f64, h as f64);
+    let ax = Axes::of([a[0] as f64 * w, a[1] as f64 * h], [b[0] as f64 * w, b[1] as f64 * h]);
+    (ax.major / ax.minor) as f32
 }
 
 // ---------------------------------------------------------------- frame
@@ -443,8 +429,8 @@ impl Ctx<'_> {
                         }
                     };
                     out.resize(m * c, 0.0);
-                    let st = tex.sample(sampler, uv, lod, &mut out[..m * c])?;
-                    add_stats(&mut stats, &st);
+                    let st = tex.sample_with(sampler, uv, lod, &mut out[..m * c], self.opts.backend)?;
+                    stats += st;
                     for (i, &k) in px.iter().enumerate() {
                         let k = k as usize;
                         let t = texture_rgb(&out[i * c..i * c + c], c);
@@ -464,8 +450,8 @@ impl Ctx<'_> {
                                 duv_dy: std::slice::from_ref(&g.duv_dy[k]),
                             },
                         };
-                        let st = tex.sample(sampler, std::slice::from_ref(&g.uv[k]), lod, &mut out[..c])?;
-                        add_stats(&mut stats, &st);
+                        let st = tex.sample_with(sampler, std::slice::from_ref(&g.uv[k]), lod, &mut out[..c], self.opts.backend)?;
+                        stats += st;
                         values[k] = st.texel_reads as f32;
                     }
                 }
@@ -530,16 +516,6 @@ fn jitter(seed: u64, pixel: u64, k: u32, nx: u32, ny: u32) -> (i32, i32) {
     let ox = ((sx as f64 + r1) * (256.0 / nx as f64)) as i32;
     let oy = ((sy as f64 + r2) * (256.0 / ny as f64)) as i32;
     (ox.clamp(0, 255), oy.clamp(0, 255))
-}
-
-/// Strata of `spp` samples: nx x ny = spp with nx <= ny as close as possible.
-pub fn strata(spp: u32) -> (u32, u32) {
-    let mut nx = (spp as f64).sqrt().floor() as u32;
-    while nx > 1 && spp % nx != 0 {
-        nx -= 1;
-    }
-    let nx = nx.max(1);
-    (nx, spp / nx)
 }
 
 /// Render `scene` (seen by `camera`, or the scene's own camera) into a
@@ -676,7 +652,7 @@ pub fn render_scene(
     let mut covered = 0;
     for r in results {
         let (st, c) = r?;
-        add_stats(&mut stats, &st);
+        stats += st;
         covered += c;
     }
     let mut scale = None;
@@ -776,7 +752,7 @@ fn supersample_band(
             }
         }
         let st = ctx.shade(&g, n, s, &mut tmp, &mut [], true)?;
-        add_stats(&mut stats, &st);
+        stats += st;
         for ((a, &m), t) in s.accum.iter_mut().zip(g.mask.iter()).zip(tmp.iter()).take(n) {
             let c = if m {
                 covered += 1;

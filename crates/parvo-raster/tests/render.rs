@@ -1,7 +1,8 @@
 //! Rendering modes with known colours, the supersampled reference, errors.
 
 use parvo_core::{srgb, Filter, Sampler, Texture, TextureOptions, Wrap};
-use parvo_raster::shade::{anisotropy, heat, nearest_level, strata, turbo, LEVEL_COLOURS_SRGB8, LOD_RAMP_MIN, VIS_BACKGROUND_SRGB8};
+use parvo_core::strata;
+use parvo_raster::shade::{anisotropy, heat, nearest_level, turbo, LEVEL_COLOURS_SRGB8, LOD_RAMP_MIN, VIS_BACKGROUND_SRGB8};
 use parvo_raster::{
     linear_to_srgb8_image, render_scene, scenes, Camera, Derivatives, Material, Mesh, Mode, PlaneScene, Projection,
     RenderOptions, Rendered, Scene,

@@ -5,8 +5,8 @@
 use super::{Counts, LodSrc, Plan};
 use crate::filter::MipMode;
 use crate::lod::LevelChoice;
-use crate::sample::{CostProfile, Stats, MAX_PROBES};
-use crate::srgb;
+use crate::types::{CostProfile, Stats, MAX_PROBES};
+use crate::codec as srgb;
 use crate::wrap::Wrap;
 use std::arch::x86_64::*;
 

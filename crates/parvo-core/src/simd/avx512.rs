@@ -6,8 +6,8 @@
 use super::{Counts, LodSrc, Plan};
 use crate::filter::MipMode;
 use crate::lod::LevelChoice;
-use crate::sample::{CostProfile, Stats, MAX_PROBES};
-use crate::srgb;
+use crate::types::{CostProfile, Stats, MAX_PROBES};
+use crate::codec as srgb;
 use crate::wrap::Wrap;
 use std::arch::x86_64::*;
 
@@ -1248,7 +1248,7 @@ pub(crate) unsafe fn remap_bilinear_direct(d: &Direct<'_>, uv: &[[f32; 2]], out:
 struct DirectK {
     k: K,
     lv: Lv,
-    enc: &'static crate::srgb::Srgb8Encoder,
+    enc: &'static crate::codec::Srgb8Encoder,
     /// Which channels are encoded as unorm (all of a linear image, alpha of any).
     unorm: [__mmask16; 4],
     /// Byte e of 16 interleaved pixels comes from channel e % c, pixel e / c.
@@ -1291,7 +1291,7 @@ unsafe fn direct_setup<const DEC: u8, const A: bool, const C: usize, const BPT: 
     DirectK {
         k,
         lv,
-        enc: crate::srgb::srgb8_encoder(),
+        enc: crate::codec::srgb8_encoder(),
         unorm: [0, 1, 2, 3].map(|ch| if !d.srgb || ch == 3 { 0xffff } else { 0 }),
         pick: _mm512_loadu_si512(pick.as_ptr() as *const _),
         cval: d.cval,

@@ -26,7 +26,8 @@
 
 use crate::filter::MipMode;
 use crate::lod::{LevelChoice, LodParams};
-use crate::sample::{Backend, CostProfile, Stats, CHUNK};
+use crate::reference::CHUNK;
+use crate::types::{Backend, CostProfile, Stats};
 use crate::wrap::Wrap;
 use rayon::prelude::*;
 
@@ -34,7 +35,7 @@ use rayon::prelude::*;
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
-pub(crate) mod pyramid;
+
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod warp512;
 #[cfg(target_arch = "x86_64")]

@@ -4,7 +4,7 @@
 //! both give the same bits.
 #![cfg(target_arch = "x86_64")]
 
-use crate::srgb::Srgb8Encoder;
+use crate::codec::Srgb8Encoder;
 use std::arch::x86_64::*;
 
 /// Whether [`row_coords`] may run on this CPU.
@@ -144,11 +144,11 @@ pub(crate) fn encode_supported() -> bool {
 /// NaN gives 0 either way.
 #[inline(always)]
 pub(crate) unsafe fn encode16(l: __m512, alpha: __mmask16, t: &Srgb8Encoder) -> __m128i {
-    let unorm = super::pyramid::x86::enc_unorm_512(l);
+    let unorm = crate::texture::pyramid_simd::x86::enc_unorm_512(l);
     if alpha == 0xffff {
         return _mm512_cvtepi32_epi8(unorm);
     }
-    let srgb = super::pyramid::x86::enc_srgb_512(l, t);
+    let srgb = crate::texture::pyramid_simd::x86::enc_srgb_512(l, t);
     _mm512_cvtepi32_epi8(_mm512_mask_mov_epi32(srgb, alpha, unorm))
 }
 

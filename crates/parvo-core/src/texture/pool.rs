@@ -1,8 +1,7 @@
 //! Recycled texel storage. A large pyramid (64 MB for a 12 Mpx RGB image in
 //! 8 bits, 256 MB in float) is above glibc's mmap threshold, so every build
-//! maps fresh pages and the kernel zeroes each on first touch: perf put ~10 ms
-//! of a 4000x3000 RGB 8-bit build, and half of a float one (~25 of 53 ms), in
-//! `clear_page_erms` under the level-0 copy. A dropped texture parks its
+//! maps fresh pages and the kernel zeroes each on first touch, a large part
+//! of a build's time (bench/results/notes.md). A dropped texture parks its
 //! storage here and the next build of about the same size and type takes it
 //! back (as a GPU driver recycles allocations), so repeated warps of big
 //! images skip the zeroing. Bounded: at most [`MAX_BUFFERS`] buffers of each
@@ -10,15 +9,15 @@
 //! kind of work keeps its buffers while another runs); buffers under
 //! [`MIN_BYTES`] are left to malloc.
 
-use crate::texture::Texels;
+use super::Texels;
 use std::sync::Mutex;
 
 /// Smaller buffers come from malloc's own free lists cheaply.
-pub const MIN_BYTES: usize = 4 << 20;
+pub(crate) const MIN_BYTES: usize = 4 << 20;
 /// The most memory the pool holds over all types (and the largest buffer it keeps).
-pub const MAX_BYTES: usize = 1 << 30;
+pub(crate) const MAX_BYTES: usize = 1 << 30;
 /// Buffers kept per texel type (u8, u16, f32).
-pub const MAX_BUFFERS: usize = 2;
+pub(crate) const MAX_BUFFERS: usize = 2;
 
 /// A texel type whose buffers the pool hands out (u8, u16, f32: the `Texels` kinds).
 pub(crate) trait Element: Copy + Sized {

@@ -25,6 +25,7 @@ use std::str::FromStr;
 
 /// The low-pass filter used to build the pyramid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum PyramidFilter {
     Box,
     Kaiser,

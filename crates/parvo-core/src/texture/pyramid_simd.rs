@@ -1,6 +1,6 @@
 //! SIMD kernels of the fused level-1/level-2 box pass of 8-bit textures stored
 //! as RGBA words (RGB8 padded, RGBA8): the vector form of `fused_box_1_2` in
-//! `texture.rs`, which stays the reference (and the path of 1- and 2-channel
+//! `texture/build.rs`, which stays the reference (and the path of 1- and 2-channel
 //! textures and of CPUs without AVX2).
 //!
 //! Bit-identical to the scalar pass, by construction: texels are decoded by
@@ -16,7 +16,8 @@
 //! row's tail runs the scalar arithmetic. Also here: the RGB -> RGBA copy of
 //! level 0 and the encode of levels 2 and below (AVX-512).
 
-use crate::srgb::Srgb8Encoder;
+use super::build::advise_huge_pages;
+use crate::codec::{self, linear8_lut, unorm8, Srgb8Encoder};
 use rayon::prelude::*;
 
 /// How texels are decoded and encoded: per channel, the 256-entry decode table
@@ -116,9 +117,9 @@ fn pair_table(t: &'static [f32; 256]) -> std::borrow::Cow<'static, [f32]> {
     }
     static SRGB: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     static LIN: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    if std::ptr::eq(t, crate::srgb::srgb8_table()) {
+    if std::ptr::eq(t, codec::srgb8_table()) {
         SRGB.get_or_init(|| build(t)).as_slice().into()
-    } else if std::ptr::eq(t, crate::texture::linear8_lut()) {
+    } else if std::ptr::eq(t, linear8_lut()) {
         LIN.get_or_init(|| build(t)).as_slice().into()
     } else {
         build(t).into()
@@ -138,7 +139,7 @@ fn run<const C: usize>(
     codec: &Codec,
 ) -> Vec<f32> {
     let mut level2 = vec![0.0f32; h2 * w2 * C];
-    crate::texture::advise_huge_pages(&mut level2);
+    advise_huge_pages(&mut level2);
     let pairs: [std::borrow::Cow<'static, [f32]>; 4] = std::array::from_fn(|ch| pair_table(codec.dec[ch]));
     let pairs: [&[f32]; 4] = std::array::from_fn(|ch| &*pairs[ch]);
     let tasks = src.par_chunks(4 * w0 * C).zip(level0.par_chunks_mut(16 * w0));
@@ -169,7 +170,7 @@ fn run<const C: usize>(
 }
 
 /// RGB8 texels to RGBA8 words with alpha 255 (level 0 of an RGB texture):
-/// byte shuffles where the CPU has AVX2 (a scalar loop ran at ~1 ns/texel).
+/// byte shuffles where the CPU has AVX2 (the scalar loop does not vectorise).
 pub(crate) fn pad_rgb8(dst: &mut [u8], src: &[u8]) {
     assert_eq!(dst.len() / 4, src.len() / 3);
     #[allow(unused_mut)]
@@ -194,7 +195,7 @@ pub(crate) fn encode_rgba8(dst: &mut [u8], lin: &[f32], c: usize, srgb_enc: [boo
     }
     let n = dst.len() / 4;
     assert_eq!(lin.len(), n * c);
-    let e = crate::srgb::srgb8_encoder();
+    let e = codec::srgb8_encoder();
     const TEXELS: usize = 4096;
     dst.par_chunks_mut(4 * TEXELS).zip(lin.par_chunks(c * TEXELS)).for_each(|(d, l)| {
         // SAFETY: `kernel` detected AVX-512F; the kernel reads 16 * c floats and
@@ -210,7 +211,7 @@ pub(crate) fn encode_rgba8(dst: &mut [u8], lin: &[f32], c: usize, srgb_enc: [boo
                 } else if srgb_enc[ch] {
                     e.encode(px[ch])
                 } else {
-                    crate::texture::unorm8(px[ch])
+                    unorm8(px[ch])
                 };
             }
         }
@@ -223,7 +224,7 @@ fn enc(codec: &Codec, v: f32, ch: usize) -> u8 {
     if codec.srgb_enc[ch] {
         codec.enc.encode(v)
     } else {
-        crate::texture::unorm8(v)
+        unorm8(v)
     }
 }
 
@@ -258,7 +259,7 @@ fn tail<const C: usize>(rows: &[u8], w0: usize, w1: usize, from: usize, l1: &mut
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod x86 {
     use super::Codec;
-    use crate::srgb::Srgb8Encoder;
+    use crate::codec::Srgb8Encoder;
     use std::arch::x86_64::*;
 
     /// Texels 0..t of `pad_rgb8`, 8 per step, while a 32-byte load stays inside `src`.
@@ -552,8 +553,7 @@ pub(crate) mod x86 {
 #[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::x86;
-    use crate::srgb::{self, linear_to_srgb8, srgb8_encoder};
-    use crate::texture::unorm8;
+    use crate::codec::{self as srgb, linear_to_srgb8, srgb8_encoder, unorm8};
 
     /// `encode_rgba8` against the scalar loop of the references, on lengths
     /// around its 16-texel steps and 4096-texel tasks, values inside and

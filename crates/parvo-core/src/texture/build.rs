@@ -1,421 +1,155 @@
-//! Textures: compact texel storage (8-bit stays 8-bit), the sRGB flag, and the
-//! mip pyramid stored level after level in one allocation.
+//! Building a texture: level 0 copied (padded) into storage that may come
+//! back from the pool, then each level filtered from the one above in linear
+//! float and encoded into its place (8-bit: fused with the SIMD pass where
+//! both of the first two levels are exact halvings).
 
-use crate::error::{Error, Result};
-use crate::mip::{self, PyramidFilter};
-use crate::srgb;
+use super::mip::{self, PyramidFilter};
+use super::pyramid_simd;
+use super::{colour_channels, level_sizes, pool, stored_channels, Level, SampleType, Texels, Texture, TextureOptions};
+use crate::codec::{self as srgb, unorm16, unorm8};
+use crate::error::Result;
 use rayon::prelude::*;
 
-/// How texels are kept in memory. RGB is padded to RGBA so that an 8-bit texel
-/// is one 32-bit word (one gather per texel in SIMD code).
-#[derive(Debug, Clone)]
-pub enum Texels {
-    U8(Vec<u8>),
-    U16(Vec<u16>),
-    F32(Vec<f32>),
-}
-
-/// The scalar type of the input array.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SampleType {
-    U8,
-    U16,
-    F32,
-}
-
-/// Size and position of one mip level inside [`Texture::texels`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Level {
-    pub width: u32,
-    pub height: u32,
-    /// Index of the level's first texel (in texels, not scalars).
-    pub offset: usize,
-}
-
-/// Limits that keep hostile or accidental input harmless.
-#[derive(Debug, Clone, Copy)]
-pub struct Limits {
-    /// Largest level-0 texel count accepted (default 2^28).
-    pub max_texels: u64,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Limits { max_texels: 1 << 28 }
-    }
-}
-
-/// Options for building a texture.
-#[derive(Debug, Clone, Copy)]
-pub struct TextureOptions {
-    /// Colour channels hold sRGB-encoded values (decoded before any filtering).
-    pub srgb: bool,
-    /// Build the pyramid down to 1x1 (otherwise level 0 only).
-    pub mipmaps: bool,
-    pub pyramid_filter: PyramidFilter,
-    pub limits: Limits,
-}
-
-impl Default for TextureOptions {
-    fn default() -> Self {
-        TextureOptions { srgb: false, mipmaps: true, pyramid_filter: PyramidFilter::Box, limits: Limits::default() }
-    }
-}
-
-/// A texture with its mip pyramid. Level 0 is the image; level k+1 has size
-/// max(1, floor(n/2)) per axis, down to 1x1 (GL / Vulkan).
-#[derive(Debug, Clone)]
-pub struct Texture {
+pub(super) fn build<S: mip::LinearSource>(
     width: u32,
     height: u32,
     channels: u32,
-    /// Channels per stored texel: 1, 2 or 4 (RGB padded).
-    stored: u32,
-    srgb: bool,
     sample_type: SampleType,
-    levels: Vec<Level>,
-    texels: Texels,
-    /// Level-0 summed-area table, built by the first `sat` sample.
-    sat: std::sync::OnceLock<crate::sat::SatTable>,
-}
-
-/// Number of leading channels that carry colour (and so are sRGB-encoded):
-/// grey and grey+alpha have one, RGB and RGBA three. Alpha never is encoded.
-pub fn colour_channels(channels: u32) -> u32 {
-    match channels {
-        1 | 2 => 1,
-        _ => 3,
+    level0: Level0<'_>,
+    src0: &S,
+    opts: TextureOptions,
+) -> Result<Texture> {
+    let sizes = if opts.mipmaps { level_sizes(width, height) } else { vec![(width, height)] };
+    let stored = stored_channels(channels);
+    let mut levels = Vec::with_capacity(sizes.len());
+    let mut offset = 0usize;
+    for &(w, h) in &sizes {
+        levels.push(Level { width: w, height: h, offset });
+        offset += w as usize * h as usize;
     }
-}
-
-fn stored_channels(channels: u32) -> u32 {
-    if channels == 3 {
-        4
-    } else {
-        channels
-    }
-}
-
-/// Level sizes of a full pyramid for a level-0 size.
-pub fn level_sizes(width: u32, height: u32) -> Vec<(u32, u32)> {
-    let mut v = vec![(width, height)];
-    let (mut w, mut h) = (width, height);
-    while w > 1 || h > 1 {
-        w = (w / 2).max(1);
-        h = (h / 2).max(1);
-        v.push((w, h));
-    }
-    v
-}
-
-pub(crate) fn check_shape(width: u32, height: u32, channels: u32, len: usize, limits: &Limits) -> Result<()> {
-    if width == 0 || height == 0 {
-        return Err(Error::arg("array", format!("image has a zero size ({width}x{height}); need at least 1x1")));
-    }
-    if !(1..=4).contains(&channels) {
-        return Err(Error::arg("array", format!("{channels} channels; accepted: 1, 2, 3 or 4")));
-    }
-    let texels = width as u64 * height as u64;
-    if texels > limits.max_texels {
-        return Err(Error::TooLarge { texels, limit: limits.max_texels });
-    }
-    // Keeps every texel index, wrapped or not, far from i32 overflow (2 * size, 5 * size).
-    if width > (1 << 28) || height > (1 << 28) {
-        return Err(Error::arg("array", format!("side {}x{} above 2^28", width, height)));
-    }
-    let expect = texels * channels as u64;
-    if len as u64 != expect {
-        return Err(Error::arg("array", format!("{len} values for {width}x{height}x{channels} (= {expect})")));
-    }
-    Ok(())
-}
-
-impl Texture {
-    /// From 8-bit values, row-major, `channels` interleaved; row 0 is the top.
-    pub fn from_u8(data: &[u8], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
-        check_shape(width, height, channels, data.len(), &opts.limits)?;
+    let total = offset * stored as usize;
+    // The SIMD pass of 8-bit RGB(A) writes level 0 itself, row block by row
+    // block just before it reads them (one trip through memory, not two).
+    let fused_exact = opts.pyramid_filter == PyramidFilter::Box && sizes.len() > 2 && {
+        let ((w0, h0), (w1, h1), (w2, h2)) = (sizes[0], sizes[1], sizes[2]);
+        w0 == 2 * w1 && h0 == 2 * h1 && w1 == 2 * w2 && h1 == 2 * h2
+    };
+    let simd_fused = matches!(level0, Level0::U8(..)) && fused_exact && pyramid_simd::fused_available(channels);
+    let mut tex = Texture {
+        width,
+        height,
+        channels,
+        stored,
+        srgb: opts.srgb,
+        sample_type,
+        levels,
+        // Level 0 is copied in first and only the rest zero-filled: no pass over
+        // the largest level is wasted on zeroing it.
+        texels: match level0 {
+            // Level 0 is written by the fused SIMD pass below.
+            Level0::U8(_, _) if simd_fused => Texels::U8(level0_storage::<u8>(&[], 1, 1, total, |_, _| {})),
+            Level0::U8(r, _) => Texels::U8(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
+                if (channels, stored) == (3, 4) {
+                    pyramid_simd::pad_rgb8(d, s)
+                } else {
+                    pad_copy(d, s, channels as usize, stored as usize, 255)
+                }
+            })),
+            Level0::U16(r) => Texels::U16(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
+                pad_copy(d, s, channels as usize, stored as usize, 65535)
+            })),
+            Level0::Linear(r) => Texels::F32(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
+                pad_copy(d, s, channels as usize, stored as usize, 1.0)
+            })),
+        },
+        sat: std::sync::OnceLock::new(),
+    };
+    debug_assert_eq!(sample_type, tex.sample_type);
+    // Level 1 is filtered from level 0 decoded on the fly; each later level from the
+    // previous one kept in linear f32 (not from the quantised stored copy), so
+    // rounding does not accumulate down the pyramid.
+    let mut cur: Vec<f32> = Vec::new();
+    let mut first = 1;
+    if let (Texels::U8(d), Level0::U8(data, luts), true) = (&mut tex.texels, &level0, fused_exact) {
+        let ((w0, _), (w1, h1), (w2, _)) = (sizes[0], sizes[1], sizes[2]);
+        let l1 = tex.levels[1];
+        let n1 = (w1 * h1) as usize * stored as usize;
+        let (l0, rest) = d.split_at_mut(l1.offset * stored as usize);
+        let dst = &mut rest[..n1];
         let colour = colour_channels(channels) as usize;
-        let lin = linear8_lut();
-        let mut luts = [lin; 4];
-        if opts.srgb {
-            for l in luts.iter_mut().take(colour) {
-                *l = srgb::srgb8_table();
-            }
-        }
-        let src = IntSource { d: data, c: channels as usize, decode: |x: u8, ch: usize| luts[ch][x as usize] };
-        Self::build(width, height, channels, SampleType::U8, Level0::U8(data, luts), &src, opts)
-    }
-
-    /// From 16-bit values (0..65535 maps to 0..1).
-    pub fn from_u16(data: &[u16], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
-        check_shape(width, height, channels, data.len(), &opts.limits)?;
-        let colour = colour_channels(channels) as usize;
-        let srgb = opts.srgb;
-        let decode = |x: u16, ch: usize| {
-            if srgb && ch < colour {
-                srgb::srgb16_table()[x as usize]
-            } else {
-                x as f32 * (1.0 / 65535.0)
-            }
+        let enc = Enc8 { srgb: opts.srgb, colour };
+        // RGB(A) words: the SIMD kernels (they also write level 0).
+        let codec = pyramid_simd::Codec {
+            dec: *luts,
+            srgb_enc: std::array::from_fn(|ch| opts.srgb && ch < colour),
+            enc: srgb::srgb8_encoder(),
         };
-        let src = IntSource { d: data, c: channels as usize, decode };
-        Self::build(width, height, channels, SampleType::U16, Level0::U16(data), &src, opts)
-    }
-
-    /// From float values. NaN and infinite texels are rejected: they would
-    /// spread through every filter and every mip level.
-    pub fn from_f32(data: &[f32], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
-        check_shape(width, height, channels, data.len(), &opts.limits)?;
-        if let Some(i) = first_non_finite(data) {
-            return Err(Error::arg("array", format!("texel value {} at flat index {i} is not finite", data[i])));
-        }
-        let colour = colour_channels(channels) as usize;
-        let c = channels as usize;
-        // Linear data is level 0 as it is: no copy before the one into the texture.
-        let decoded: Vec<f32>;
-        let lin: &[f32] = if opts.srgb {
-            decoded =
-                data.iter().enumerate().map(|(i, &x)| if i % c < colour { srgb::srgb_to_linear(x) } else { x }).collect();
-            &decoded
+        let (w0, w1, w2) = (w0 as usize, w1 as usize, w2 as usize);
+        let simd = if simd_fused {
+            let l2 = pyramid_simd::fused_box_1_2_rgba8(channels, data, l0, w0, w1, w2, dst, &codec);
+            assert!(l2.is_some(), "SIMD pyramid kernel reported available but did not run");
+            l2
         } else {
-            data
+            None
         };
-        let src = (lin, c);
-        Self::build(width, height, channels, SampleType::F32, Level0::Linear(lin), &src, opts)
-    }
-
-    fn build<S: mip::LinearSource>(
-        width: u32,
-        height: u32,
-        channels: u32,
-        sample_type: SampleType,
-        level0: Level0<'_>,
-        src0: &S,
-        opts: TextureOptions,
-    ) -> Result<Texture> {
-        let sizes = if opts.mipmaps { level_sizes(width, height) } else { vec![(width, height)] };
-        let stored = stored_channels(channels);
-        let mut levels = Vec::with_capacity(sizes.len());
-        let mut offset = 0usize;
-        for &(w, h) in &sizes {
-            levels.push(Level { width: w, height: h, offset });
-            offset += w as usize * h as usize;
-        }
-        let total = offset * stored as usize;
-        // The SIMD pass of 8-bit RGB(A) writes level 0 itself, row block by row
-        // block just before it reads them (one trip through memory, not two).
-        let fused_exact = opts.pyramid_filter == PyramidFilter::Box && sizes.len() > 2 && {
-            let ((w0, h0), (w1, h1), (w2, h2)) = (sizes[0], sizes[1], sizes[2]);
-            w0 == 2 * w1 && h0 == 2 * h1 && w1 == 2 * w2 && h1 == 2 * h2
+        cur = match (simd, channels) {
+            (Some(l2), _) => l2,
+            (None, 1) => fused_box_1_2::<S, 1, 1>(src0, w0, w1, w2, dst, &enc),
+            (None, 2) => fused_box_1_2::<S, 2, 2>(src0, w0, w1, w2, dst, &enc),
+            (None, 3) => fused_box_1_2::<S, 3, 4>(src0, w0, w1, w2, dst, &enc),
+            (None, _) => fused_box_1_2::<S, 4, 4>(src0, w0, w1, w2, dst, &enc),
         };
-        let simd_fused = matches!(level0, Level0::U8(..)) && fused_exact && crate::simd::pyramid::fused_available(channels);
-        let mut tex = Texture {
-            width,
-            height,
-            channels,
-            stored,
-            srgb: opts.srgb,
-            sample_type,
-            levels,
-            // Level 0 is copied in first and only the rest zero-filled: no pass over
-            // the largest level is wasted on zeroing it.
-            texels: match level0 {
-                // Level 0 is written by the fused SIMD pass below.
-                Level0::U8(_, _) if simd_fused => Texels::U8(level0_storage::<u8>(&[], 1, 1, total, |_, _| {})),
-                Level0::U8(r, _) => Texels::U8(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
-                    if (channels, stored) == (3, 4) {
-                        crate::simd::pyramid::pad_rgb8(d, s)
-                    } else {
-                        pad_copy(d, s, channels as usize, stored as usize, 255)
-                    }
-                })),
-                Level0::U16(r) => Texels::U16(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
-                    pad_copy(d, s, channels as usize, stored as usize, 65535)
-                })),
-                Level0::Linear(r) => Texels::F32(level0_storage(r, channels as usize, stored as usize, total, |d, s| {
-                    pad_copy(d, s, channels as usize, stored as usize, 1.0)
-                })),
-            },
-            sat: std::sync::OnceLock::new(),
+        store_level(&mut tex, 2, &cur);
+        first = 3;
+    }
+    for k in first..tex.levels.len() {
+        let (pw, ph) = sizes[k - 1];
+        let (w, h) = sizes[k];
+        cur = if k == 1 {
+            mip::downsample_from(src0, pw, ph, w, h, channels, opts.pyramid_filter)
+        } else {
+            mip::downsample(&cur, pw, ph, w, h, channels, opts.pyramid_filter)
         };
-        debug_assert_eq!(sample_type, tex.sample_type);
-        // Level 1 is filtered from level 0 decoded on the fly; each later level from the
-        // previous one kept in linear f32 (not from the quantised stored copy), so
-        // rounding does not accumulate down the pyramid.
-        let mut cur: Vec<f32> = Vec::new();
-        let mut first = 1;
-        if let (Texels::U8(d), Level0::U8(data, luts), true) = (&mut tex.texels, &level0, fused_exact) {
-            let ((w0, _), (w1, h1), (w2, _)) = (sizes[0], sizes[1], sizes[2]);
-            let l1 = tex.levels[1];
-            let n1 = (w1 * h1) as usize * stored as usize;
-            let (l0, rest) = d.split_at_mut(l1.offset * stored as usize);
-            let dst = &mut rest[..n1];
-            let colour = colour_channels(channels) as usize;
-            let enc = Enc8 { srgb: opts.srgb, colour };
-            // RGB(A) words: the SIMD kernels (they also write level 0).
-            let codec = crate::simd::pyramid::Codec {
-                dec: *luts,
-                srgb_enc: std::array::from_fn(|ch| opts.srgb && ch < colour),
-                enc: srgb::srgb8_encoder(),
-            };
-            let (w0, w1, w2) = (w0 as usize, w1 as usize, w2 as usize);
-            let simd = if simd_fused {
-                let l2 = crate::simd::pyramid::fused_box_1_2_rgba8(channels, data, l0, w0, w1, w2, dst, &codec);
-                assert!(l2.is_some(), "SIMD pyramid kernel reported available but did not run");
-                l2
-            } else {
-                None
-            };
-            cur = match (simd, channels) {
-                (Some(l2), _) => l2,
-                (None, 1) => fused_box_1_2::<S, 1, 1>(src0, w0, w1, w2, dst, &enc),
-                (None, 2) => fused_box_1_2::<S, 2, 2>(src0, w0, w1, w2, dst, &enc),
-                (None, 3) => fused_box_1_2::<S, 3, 4>(src0, w0, w1, w2, dst, &enc),
-                (None, _) => fused_box_1_2::<S, 4, 4>(src0, w0, w1, w2, dst, &enc),
-            };
-            tex.store_level(2, &cur);
-            first = 3;
-        }
-        for k in first..tex.levels.len() {
-            let (pw, ph) = sizes[k - 1];
-            let (w, h) = sizes[k];
-            cur = if k == 1 {
-                mip::downsample_from(src0, pw, ph, w, h, channels, opts.pyramid_filter)
-            } else {
-                mip::downsample(&cur, pw, ph, w, h, channels, opts.pyramid_filter)
-            };
-            tex.store_level(k, &cur);
-        }
-        Ok(tex)
+        store_level(&mut tex, k, &cur);
     }
-
-    /// Encode linear values into level `k`'s storage (sRGB encoded again for sRGB textures).
-    fn store_level(&mut self, k: usize, lin: &[f32]) {
-        let lv = self.levels[k];
-        let c = self.channels as usize;
-        let sc = self.stored as usize;
-        let colour = colour_channels(self.channels) as usize;
-        let n = lv.width as usize * lv.height as usize;
-        let srgb = self.srgb;
-        let range = lv.offset * sc..(lv.offset + n) * sc;
-        match &mut self.texels {
-            Texels::U8(d) => {
-                let d = &mut d[range];
-                let srgb_enc = std::array::from_fn(|ch| srgb && ch < colour);
-                if sc == 4 && crate::simd::pyramid::encode_rgba8(d, lin, c, srgb_enc) {
-                    return;
-                }
-                match c {
-                    1 => encode_level::<u8, 1, 1>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
-                    2 => encode_level::<u8, 2, 2>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
-                    3 => encode_level::<u8, 3, 4>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
-                    _ => encode_level::<u8, 4, 4>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
-                }
-            }
-            Texels::U16(d) => {
-                let d = &mut d[range];
-                match c {
-                    1 => encode_level::<u16, 1, 1>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
-                    2 => encode_level::<u16, 2, 2>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
-                    3 => encode_level::<u16, 3, 4>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
-                    _ => encode_level::<u16, 4, 4>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
-                }
-            }
-            // Float textures are kept linear: there is no precision to save by encoding.
-            Texels::F32(d) => pad_copy(&mut d[range], lin, c, sc, 1.0),
-        }
-    }
-
-    pub fn width(&self) -> u32 {
-        self.width
-    }
-    pub fn height(&self) -> u32 {
-        self.height
-    }
-    pub fn channels(&self) -> u32 {
-        self.channels
-    }
-    pub fn stored_channels(&self) -> u32 {
-        self.stored
-    }
-    pub fn srgb(&self) -> bool {
-        self.srgb
-    }
-    pub fn sample_type(&self) -> SampleType {
-        self.sample_type
-    }
-    pub fn levels(&self) -> &[Level] {
-        &self.levels
-    }
-    pub fn level_count(&self) -> usize {
-        self.levels.len()
-    }
-    pub fn texels(&self) -> &Texels {
-        &self.texels
-    }
-    pub(crate) fn sat_cell(&self) -> &std::sync::OnceLock<crate::sat::SatTable> {
-        &self.sat
-    }
-    /// Bytes of texel storage for the whole pyramid.
-    pub fn storage_bytes(&self) -> usize {
-        match &self.texels {
-            Texels::U8(d) => d.len(),
-            Texels::U16(d) => d.len() * 2,
-            Texels::F32(d) => d.len() * 4,
-        }
-    }
-
-    /// Level `k` as linear float values, `channels` interleaved, row-major.
-    pub fn level_linear(&self, k: usize) -> Result<Vec<f32>> {
-        let lv = *self.levels.get(k).ok_or_else(|| {
-            Error::arg("level", format!("level {k} out of range; this texture has levels 0..={}", self.levels.len() - 1))
-        })?;
-        let n = lv.width as usize * lv.height as usize;
-        let c = self.channels as usize;
-        let mut out = vec![0.0; n * c];
-        for t in 0..n {
-            let px = self.fetch_linear(lv.offset + t);
-            out[t * c..t * c + c].copy_from_slice(&px[..c]);
-        }
-        Ok(out)
-    }
-
-    /// One stored texel (by absolute texel index) decoded to linear RGBA.
-    /// Missing channels read as 0 (colour) and 1 (alpha of a padded RGB texel).
-    #[inline(always)]
-    pub fn fetch_linear(&self, idx: usize) -> [f32; 4] {
-        let sc = self.stored as usize;
-        let colour = colour_channels(self.channels) as usize;
-        let mut px = [0.0f32, 0.0, 0.0, 1.0];
-        match &self.texels {
-            Texels::U8(d) => {
-                let t = srgb::srgb8_table();
-                for ch in 0..sc {
-                    let x = d[idx * sc + ch];
-                    px[ch] = if self.srgb && ch < colour { t[x as usize] } else { linear8_lut()[x as usize] };
-                }
-            }
-            Texels::U16(d) => {
-                for ch in 0..sc {
-                    let x = d[idx * sc + ch];
-                    px[ch] =
-                        if self.srgb && ch < colour { srgb::srgb16_table()[x as usize] } else { x as f32 * (1.0 / 65535.0) };
-                }
-            }
-            Texels::F32(d) => {
-                px[..sc].copy_from_slice(&d[idx * sc..idx * sc + sc]);
-            }
-        }
-        px
-    }
+    Ok(tex)
 }
 
-pub(crate) fn unorm8(x: f32) -> u8 {
-    (x * 255.0 + 0.5).clamp(0.0, 255.0) as u8
-}
-
-fn unorm16(x: f32) -> u16 {
-    (x * 65535.0 + 0.5).clamp(0.0, 65535.0) as u16
+/// Encode linear values into level `k`'s storage (sRGB encoded again for sRGB textures).
+fn store_level(tex: &mut Texture, k: usize, lin: &[f32]) {
+    let lv = tex.levels[k];
+    let c = tex.channels as usize;
+    let sc = tex.stored as usize;
+    let colour = colour_channels(tex.channels) as usize;
+    let n = lv.width as usize * lv.height as usize;
+    let srgb = tex.srgb;
+    let range = lv.offset * sc..(lv.offset + n) * sc;
+    match &mut tex.texels {
+        Texels::U8(d) => {
+            let d = &mut d[range];
+            let srgb_enc = std::array::from_fn(|ch| srgb && ch < colour);
+            if sc == 4 && pyramid_simd::encode_rgba8(d, lin, c, srgb_enc) {
+                return;
+            }
+            match c {
+                1 => encode_level::<u8, 1, 1>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
+                2 => encode_level::<u8, 2, 2>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
+                3 => encode_level::<u8, 3, 4>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
+                _ => encode_level::<u8, 4, 4>(d, lin, srgb, colour, srgb::linear_to_srgb8, unorm8),
+            }
+        }
+        Texels::U16(d) => {
+            let d = &mut d[range];
+            match c {
+                1 => encode_level::<u16, 1, 1>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
+                2 => encode_level::<u16, 2, 2>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
+                3 => encode_level::<u16, 3, 4>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
+                _ => encode_level::<u16, 4, 4>(d, lin, srgb, colour, srgb::linear_to_srgb16, unorm16),
+            }
+        }
+        // Float textures are kept linear: there is no precision to save by encoding.
+        Texels::F32(d) => pad_copy(&mut d[range], lin, c, sc, 1.0),
+    }
 }
 
 /// Encode C linear channels per texel into SC stored ones (padding reads as opaque).
@@ -506,7 +240,7 @@ fn fused_box_1_2<S: mip::LinearSource, const C: usize, const SC: usize>(
 }
 
 /// Level 0 as the caller gave it.
-enum Level0<'a> {
+pub(super) enum Level0<'a> {
     /// With the decode table of each channel.
     U8(&'a [u8], [&'static [f32; 256]; 4]),
     U16(&'a [u16]),
@@ -514,10 +248,10 @@ enum Level0<'a> {
 }
 
 /// Integer level 0 decoded to linear on the fly, channel by channel.
-struct IntSource<'a, T, D: Fn(T, usize) -> f32 + Sync> {
-    d: &'a [T],
-    c: usize,
-    decode: D,
+pub(super) struct IntSource<'a, T, D: Fn(T, usize) -> f32 + Sync> {
+    pub(super) d: &'a [T],
+    pub(super) c: usize,
+    pub(super) decode: D,
 }
 
 impl<T: Copy + Sync, D: Fn(T, usize) -> f32 + Sync> mip::LinearSource for IntSource<'_, T, D> {
@@ -525,18 +259,6 @@ impl<T: Copy + Sync, D: Fn(T, usize) -> f32 + Sync> mip::LinearSource for IntSou
     fn get(&self, t: usize, ch: usize) -> f32 {
         (self.decode)(self.d[t * self.c + ch], ch)
     }
-}
-
-/// 8-bit unorm decode, the one table every path uses (so all agree to the bit).
-pub(crate) fn linear8_lut() -> &'static [f32; 256] {
-    static T: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    T.get_or_init(|| {
-        let mut t = [0.0; 256];
-        for (i, e) in t.iter_mut().enumerate() {
-            *e = i as f32 / 255.0;
-        }
-        t
-    })
 }
 
 /// Storage for the whole pyramid with level 0 copied (padded) from the caller's
@@ -551,7 +273,7 @@ fn level0_storage<T: Stored>(
 ) -> Vec<T> {
     // `vec![0; n]` is one calloc: the OS hands out zero pages lazily, so the
     // levels above 0 cost nothing until written and level 0 is written once,
-    // in parallel blocks (a per-texel `extend` ran at ~5 ns/texel on RGB).
+    // in parallel blocks (not texel by texel).
     let mut v = T::storage(total);
     const BLOCK: usize = 1 << 15; // texels per task
     let n0 = src.len() / c * sc;
@@ -560,8 +282,8 @@ fn level0_storage<T: Stored>(
 }
 
 /// A texel storage type. The builder writes every element of the pyramid, so
-/// storage may come back from [`crate::storage_pool`] with old values.
-trait Stored: crate::storage_pool::Element + Default + Send + Sync {
+/// storage may come back from the storage pool with old values.
+trait Stored: pool::Element + Default + Send + Sync {
     /// Tests: a recycled buffer's stale value, from a byte.
     #[cfg(test)]
     fn stale(b: u8) -> Self;
@@ -571,7 +293,7 @@ trait Stored: crate::storage_pool::Element + Default + Send + Sync {
         if let Some(b) = STALE.with(|s| s.get()) {
             return vec![Self::stale(b); total];
         }
-        crate::storage_pool::take(total).unwrap_or_else(|| {
+        pool::take(total).unwrap_or_else(|| {
             let mut v = vec![Self::default(); total];
             advise_huge_pages(&mut v);
             v
@@ -607,17 +329,11 @@ impl Stored for f32 {
     }
 }
 
-impl Drop for Texture {
-    fn drop(&mut self) {
-        crate::storage_pool::give(std::mem::replace(&mut self.texels, Texels::U8(Vec::new())));
-    }
-}
-
 /// Ask for transparent huge pages on the 2 MiB-aligned interior of a large,
-/// not yet touched allocation. A 48 MB pyramid is mmap'ed fresh on every
-/// build (above glibc's mmap threshold), and 4 KiB pages cost ~12k page faults
-/// per build; with THP in `madvise` mode (a common default) 2 MiB pages cut
-/// that to ~25. Advice only: errors are ignored, other systems do nothing.
+/// not yet touched allocation: a big pyramid is mmap'ed fresh on every build
+/// (above glibc's mmap threshold), and 2 MiB pages take 512 times fewer page
+/// faults than 4 KiB ones (THP in `madvise` mode, a common default). Advice
+/// only: errors are ignored, other systems do nothing.
 pub(crate) fn advise_huge_pages<T>(v: &mut [T]) {
     #[cfg(target_os = "linux")]
     {
@@ -642,9 +358,9 @@ pub(crate) fn advise_huge_pages<T>(v: &mut [T]) {
 }
 
 /// Index of the first NaN or infinite value. In parallel blocks, each an
-/// OR of exponent tests that vectorises (a 4000x3000 RGB image is 36 M values:
-/// ~150 ms per-item by `position`, a few ms this way).
-fn first_non_finite(data: &[f32]) -> Option<usize> {
+/// OR of exponent tests that vectorises (rayon's per-item `position` is
+/// far slower on images of tens of millions of values).
+pub(super) fn first_non_finite(data: &[f32]) -> Option<usize> {
     const BLOCK: usize = 1 << 16;
     let bad = |x: &f32| x.to_bits() & 0x7f80_0000 == 0x7f80_0000;
     let k = data.par_chunks(BLOCK).position_first(|b| b.iter().fold(false, |a, x| a | bad(x)))?;
@@ -673,6 +389,9 @@ fn pad_copy<T: Copy>(dst: &mut [T], src: &[T], c: usize, sc: usize, one: T) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::codec::linear8_lut;
+    use crate::error::Error;
+    use crate::texture::Limits;
 
     #[test]
     fn first_non_finite_finds_the_first_in_any_block() {
@@ -739,8 +458,8 @@ mod tests {
         c: u32,
         o: TextureOptions,
         cap: u8,
-    ) -> (Texture, Option<crate::simd::pyramid::Kernel>) {
-        use crate::simd::pyramid::{CAP, LAST};
+    ) -> (Texture, Option<pyramid_simd::Kernel>) {
+        use pyramid_simd::{CAP, LAST};
         LAST.with(|l| l.set(None));
         CAP.with(|k| k.set(cap));
         let t = Texture::from_u8(d, w, h, c, o).unwrap();
@@ -850,7 +569,7 @@ mod tests {
     /// bits from the scalar pass and each SIMD kernel.
     #[test]
     fn simd_level2_floats_equal_scalar_bits() {
-        use crate::simd::pyramid::{fused_box_1_2_rgba8, Codec, CAP};
+        use pyramid_simd::{fused_box_1_2_rgba8, Codec, CAP};
         let (w0, h0) = (200usize, 16usize);
         for c in [3u32, 4] {
             for srgb in [true, false] {
@@ -894,7 +613,7 @@ mod tests {
     /// above would pass vacuously otherwise).
     #[test]
     fn simd_pyramid_kernel_runs_where_available() {
-        use crate::simd::pyramid::Kernel;
+        use pyramid_simd::Kernel;
         let d = noise(64 * 64 * 4, 3);
         for c in [3u32, 4] {
             let d = &d[..64 * 64 * c as usize];
@@ -929,7 +648,7 @@ mod tests {
         for n in [0usize, 1, 7, 8, 9, 10, 11, 12, 13, 16, 17, 31, 32, 33, 100, 1000, 4099] {
             let s = noise(3 * n, n as u32 + 1);
             let mut got = vec![0u8; 4 * n];
-            crate::simd::pyramid::pad_rgb8(&mut got, &s);
+            pyramid_simd::pad_rgb8(&mut got, &s);
             let want: Vec<u8> = s.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
             assert_eq!(got, want, "n={n}");
         }

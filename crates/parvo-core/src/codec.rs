@@ -1,4 +1,5 @@
-//! sRGB transfer functions (IEC 61966-2-1), and the 8-bit decode table.
+//! Texel codecs, one of each: the sRGB transfer functions (IEC 61966-2-1) with
+//! their lookup tables and fast encoder, and unorm 8/16-bit encode and decode.
 
 use std::sync::OnceLock;
 
@@ -173,6 +174,30 @@ impl Srgb8Encoder {
 /// Linear value -> nearest 16-bit sRGB code.
 pub fn linear_to_srgb16(l: f32) -> u16 {
     (linear_to_srgb(l) as f64 * 65535.0 + 0.5).clamp(0.0, 65535.0) as u16
+}
+
+/// Linear [0,1] -> 8-bit unorm code, rounded to nearest (clamped first).
+#[inline(always)]
+pub(crate) fn unorm8(x: f32) -> u8 {
+    (x * 255.0 + 0.5).clamp(0.0, 255.0) as u8
+}
+
+/// Linear [0,1] -> 16-bit unorm code, rounded to nearest.
+#[inline(always)]
+pub(crate) fn unorm16(x: f32) -> u16 {
+    (x * 65535.0 + 0.5).clamp(0.0, 65535.0) as u16
+}
+
+/// 8-bit unorm decode, the one table every path uses (so all agree to the bit).
+pub(crate) fn linear8_lut() -> &'static [f32; 256] {
+    static T: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        let mut t = [0.0; 256];
+        for (i, e) in t.iter_mut().enumerate() {
+            *e = i as f32 / 255.0;
+        }
+        t
+    })
 }
 
 #[cfg(test)]

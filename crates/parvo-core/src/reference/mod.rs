@@ -1,0 +1,386 @@
+//! The scalar reference kernel: the spec that every SIMD kernel is tested
+//! against. One [`Kernel`] per texel format reconstructs a level (nearest,
+//! bilinear, the cubics), chooses and blends levels (GL 4.6 section 8.14),
+//! and runs the footprint filters (`footprint`: aniso, aniso-ellipse, ewa,
+//! supersample; `sat`), counting what it does as it does it.
+
+mod footprint;
+mod sat;
+
+use crate::codec::{self as srgb, linear8_lut};
+use crate::error::Result;
+use crate::filter::{Filter, Footprint, MipMode, Reconstruction};
+use crate::lod::{choose_levels, lambda_base, LevelChoice};
+use crate::math::floor_f32;
+use crate::texture::{colour_channels, SatTable, Texels, Texture};
+use crate::types::{Lod, Recorder, Sampler, Stats};
+use rayon::prelude::*;
+
+/// Decoding of one stored texel to linear RGBA; monomorphised per storage
+/// format so that the per-texel path has no dynamic dispatch.
+pub(crate) trait Fetch: Sync {
+    fn fetch(&self, idx: usize) -> [f32; 4];
+}
+
+struct FetchU8<'a, const SC: usize> {
+    d: &'a [u8],
+    lut: [&'a [f32; 256]; 4],
+}
+
+impl<const SC: usize> Fetch for FetchU8<'_, SC> {
+    #[inline(always)]
+    fn fetch(&self, idx: usize) -> [f32; 4] {
+        let mut p = [0.0, 0.0, 0.0, 1.0];
+        let t = &self.d[idx * SC..idx * SC + SC];
+        for c in 0..SC {
+            p[c] = self.lut[c][t[c] as usize];
+        }
+        p
+    }
+}
+
+struct FetchU16<'a, const SC: usize> {
+    d: &'a [u16],
+    srgb: [bool; 4],
+}
+
+impl<const SC: usize> Fetch for FetchU16<'_, SC> {
+    #[inline(always)]
+    fn fetch(&self, idx: usize) -> [f32; 4] {
+        let mut p = [0.0, 0.0, 0.0, 1.0];
+        let t = &self.d[idx * SC..idx * SC + SC];
+        for c in 0..SC {
+            p[c] = if self.srgb[c] { srgb::srgb16_table()[t[c] as usize] } else { t[c] as f32 * (1.0 / 65535.0) };
+        }
+        p
+    }
+}
+
+struct FetchF32<'a, const SC: usize> {
+    d: &'a [f32],
+}
+
+impl<const SC: usize> Fetch for FetchF32<'_, SC> {
+    #[inline(always)]
+    fn fetch(&self, idx: usize) -> [f32; 4] {
+        let mut p = [0.0, 0.0, 0.0, 1.0];
+        p[..SC].copy_from_slice(&self.d[idx * SC..idx * SC + SC]);
+        p
+    }
+}
+
+/// Per-level constants the inner loop loads once.
+#[derive(Clone, Copy)]
+pub(crate) struct LevelView {
+    pub w: i32,
+    pub h: i32,
+    pub wf: f32,
+    pub hf: f32,
+    pub offset: usize,
+}
+
+#[inline(always)]
+pub(crate) fn lerp4(x: f32, a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
+    [a[0] + x * (b[0] - a[0]), a[1] + x * (b[1] - a[1]), a[2] + x * (b[2] - a[2]), a[3] + x * (b[3] - a[3])]
+}
+
+/// Catmull-Rom weights for the four taps around fractional offset t (Vulkan CUBIC_EXT,
+/// B = 0, C = 1/2 in Mitchell-Netravali terms).
+#[inline(always)]
+#[must_use]
+pub fn catmull_rom_weights(t: f32) -> [f32; 4] {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [
+        0.5 * (-t3 + 2.0 * t2 - t),
+        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+        0.5 * (t3 - t2),
+    ]
+}
+
+/// Mitchell-Netravali (1988) cubic weights for the four taps at distances
+/// 1 + t, t, 1 - t, 2 - t from the sample. Every (B, C) sums to 1;
+/// B = 1, C = 0 is the uniform cubic B-spline, B = C = 1/3 Mitchell's choice,
+/// B = 0, C = 1/2 Catmull-Rom.
+#[inline(always)]
+#[must_use]
+pub fn mitchell_netravali_weights(b: f32, c: f32, t: f32) -> [f32; 4] {
+    #[inline(always)]
+    fn k(b: f32, c: f32, x: f32) -> f32 {
+        let x2 = x * x;
+        let x3 = x2 * x;
+        if x < 1.0 {
+            ((12.0 - 9.0 * b - 6.0 * c) * x3 + (-18.0 + 12.0 * b + 6.0 * c) * x2 + (6.0 - 2.0 * b)) * (1.0 / 6.0)
+        } else if x < 2.0 {
+            ((-b - 6.0 * c) * x3 + (6.0 * b + 30.0 * c) * x2 + (-12.0 * b - 48.0 * c) * x + (8.0 * b + 24.0 * c))
+                * (1.0 / 6.0)
+        } else {
+            0.0
+        }
+    }
+    [k(b, c, 1.0 + t), k(b, c, t), k(b, c, 1.0 - t), k(b, c, 2.0 - t)]
+}
+
+/// Uniform cubic B-spline weights (B = 1, C = 0), in the closed form.
+#[inline(always)]
+#[must_use]
+pub fn bspline_weights(t: f32) -> [f32; 4] {
+    let s = 1.0 - t;
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [s * s * s * (1.0 / 6.0), (3.0 * t3 - 6.0 * t2 + 4.0) * (1.0 / 6.0), (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) * (1.0 / 6.0), t3 * (1.0 / 6.0)]
+}
+
+#[inline(always)]
+fn cubic_weights(recon: Reconstruction, t: f32) -> [f32; 4] {
+    match recon {
+        Reconstruction::Bspline => bspline_weights(t),
+        Reconstruction::Mitchell => mitchell_netravali_weights(1.0 / 3.0, 1.0 / 3.0, t),
+        _ => catmull_rom_weights(t),
+    }
+}
+
+pub(crate) struct Kernel<'a, F: Fetch> {
+    pub f: F,
+    pub levels: Vec<LevelView>,
+    pub s: &'a Sampler,
+    /// Level-0 summed-area table (sat only).
+    pub sat: Option<&'a SatTable>,
+}
+
+impl<F: Fetch> Kernel<'_, F> {
+    #[inline(always)]
+    pub(crate) fn texel(&self, lv: &LevelView, i: i32, j: i32) -> [f32; 4] {
+        if i < 0 || j < 0 {
+            self.s.border
+        } else {
+            self.f.fetch(lv.offset + j as usize * lv.w as usize + i as usize)
+        }
+    }
+
+    /// Reconstruct level `k` at reduced coordinates (u, v).
+    #[inline(always)]
+    pub(crate) fn level(&self, k: usize, recon: Reconstruction, u: f32, v: f32, st: &mut Stats) -> [f32; 4] {
+        let lv = &self.levels[k];
+        let (wu, wv) = (self.s.wrap_u, self.s.wrap_v);
+        match recon {
+            Reconstruction::Nearest => {
+                // Vulkan: i = floor(u * width).
+                let i = wu.index(floor_f32(u * lv.wf) as i32, lv.w);
+                let j = wv.index(floor_f32(v * lv.hf) as i32, lv.h);
+                st.texel_reads += 1;
+                self.texel(lv, i, j)
+            }
+            Reconstruction::Bilinear => {
+                // i0 = floor(u W - 0.5), s = frac(u W - 0.5): the lecture's three lerps.
+                let x = u * lv.wf - 0.5;
+                let y = v * lv.hf - 0.5;
+                let (xf, yf) = (floor_f32(x), floor_f32(y));
+                let (s, t) = (x - xf, y - yf);
+                let (i0, j0) = (xf as i32, yf as i32);
+                let (i0w, i1w) = (wu.index(i0, lv.w), wu.index(i0 + 1, lv.w));
+                let (j0w, j1w) = (wv.index(j0, lv.h), wv.index(j0 + 1, lv.h));
+                let u00 = self.texel(lv, i0w, j0w);
+                let u10 = self.texel(lv, i1w, j0w);
+                let u01 = self.texel(lv, i0w, j1w);
+                let u11 = self.texel(lv, i1w, j1w);
+                st.texel_reads += 4;
+                st.lerps += 3;
+                let u0 = lerp4(s, u00, u10);
+                let u1 = lerp4(s, u01, u11);
+                lerp4(t, u0, u1)
+            }
+            Reconstruction::Bicubic | Reconstruction::Bspline | Reconstruction::Mitchell => {
+                let x = u * lv.wf - 0.5;
+                let y = v * lv.hf - 0.5;
+                let (xf, yf) = (floor_f32(x), floor_f32(y));
+                let wx = cubic_weights(recon, x - xf);
+                let wy = cubic_weights(recon, y - yf);
+                let (i0, j0) = (xf as i32 - 1, yf as i32 - 1);
+                let mut ii = [0i32; 4];
+                for (a, e) in ii.iter_mut().enumerate() {
+                    *e = wu.index(i0 + a as i32, lv.w);
+                }
+                let mut acc = [0.0f32; 4];
+                for (b, wyb) in wy.iter().enumerate() {
+                    let j = wv.index(j0 + b as i32, lv.h);
+                    for (a, wxa) in wx.iter().enumerate() {
+                        let p = self.texel(lv, ii[a], j);
+                        let w = wxa * wyb;
+                        for c in 0..4 {
+                            acc[c] += w * p[c];
+                        }
+                    }
+                }
+                st.texel_reads += 16;
+                st.weights += 16;
+                acc
+            }
+        }
+    }
+
+    /// One or two levels of `recon` at reduced (u, v), as `choice` says.
+    #[inline(always)]
+    pub(crate) fn levels_at(&self, choice: LevelChoice, recon: Reconstruction, u: f32, v: f32, st: &mut Stats) -> [f32; 4] {
+        match choice {
+            LevelChoice::Magnify => self.level(0, recon, u, v, st),
+            LevelChoice::One(d) => self.level(d as usize, recon, u, v, st),
+            LevelChoice::Two(d, frac) => {
+                let a = self.level(d as usize, recon, u, v, st);
+                let b = self.level(d as usize + 1, recon, u, v, st);
+                st.lerps += 1;
+                lerp4(frac, a, b)
+            }
+        }
+    }
+
+    /// One sample: level choice, then one or two level reconstructions.
+    #[inline(always)]
+    fn sample(&self, uv: [f32; 2], lambda: f32, mode: MipMode, st: &mut Stats) -> [f32; 4] {
+        st.samples += 1;
+        if !(uv[0].is_finite() && uv[1].is_finite()) {
+            // Documented fallback: a non-finite coordinate samples to 0 and reads nothing.
+            return [0.0; 4];
+        }
+        st.probes += 1;
+        let u = self.s.wrap_u.reduce(uv[0]);
+        let v = self.s.wrap_v.reduce(uv[1]);
+        let recon = self.s.filter.reconstruction();
+        let q = (self.levels.len() - 1) as u32;
+        self.levels_at(choose_levels(lambda, mode, q), recon, u, v, st)
+    }
+}
+
+/// Turn an explicit level into the lambda that choose_levels expects. Non-mipmapped
+/// filters read level 0 under GL; with an explicit level they read the nearest level.
+pub(crate) fn explicit_mode(filter: Filter) -> MipMode {
+    match filter.mip_mode() {
+        MipMode::None => MipMode::Nearest,
+        m => m,
+    }
+}
+
+/// The scalar reference: every filter, every texel format, in parallel
+/// blocks of [`CHUNK`] samples. The caller has validated the arguments.
+pub(crate) fn sample<R: Recorder>(
+    tex: &Texture,
+    sampler: &Sampler,
+    uv: &[[f32; 2]],
+    lod: Lod<'_>,
+    out: &mut [f32],
+) -> Result<(Stats, R)> {
+    let c = tex.channels() as usize;
+        let colour = colour_channels(tex.channels()) as usize;
+        let views = level_views(tex);
+        let srgb_ch = |ch: usize| tex.srgb() && ch < colour;
+        let lut8 = |ch: usize| if srgb_ch(ch) { srgb::srgb8_table() } else { linear8_lut() };
+        let luts = [lut8(0), lut8(1), lut8(2), lut8(3)];
+        let srgbs = [srgb_ch(0), srgb_ch(1), srgb_ch(2), srgb_ch(3)];
+        let sat = if sampler.filter == Filter::Sat { Some(tex.sat_table()?) } else { None };
+        macro_rules! go {
+            ($f:expr) => {
+                run::<_, R>(
+                    &Kernel { f: $f, levels: views, s: sampler, sat },
+                    uv,
+                    lod,
+                    c,
+                    tex.width() as f32,
+                    tex.height() as f32,
+                    out,
+                )
+            };
+        }
+        let st = match (tex.texels(), tex.stored_channels()) {
+            (Texels::U8(d), 1) => go!(FetchU8::<1> { d, lut: luts }),
+            (Texels::U8(d), 2) => go!(FetchU8::<2> { d, lut: luts }),
+            (Texels::U8(d), _) => go!(FetchU8::<4> { d, lut: luts }),
+            (Texels::U16(d), 1) => go!(FetchU16::<1> { d, srgb: srgbs }),
+            (Texels::U16(d), 2) => go!(FetchU16::<2> { d, srgb: srgbs }),
+            (Texels::U16(d), _) => go!(FetchU16::<4> { d, srgb: srgbs }),
+            (Texels::F32(d), 1) => go!(FetchF32::<1> { d }),
+            (Texels::F32(d), 2) => go!(FetchF32::<2> { d }),
+            (Texels::F32(d), _) => go!(FetchF32::<4> { d }),
+        };
+    Ok(st)
+}
+
+fn level_views(tex: &Texture) -> Vec<LevelView> {
+        tex.levels()
+        .iter()
+        .map(|l| LevelView {
+            w: l.width as i32,
+            h: l.height as i32,
+            wf: l.width as f32,
+            hf: l.height as f32,
+            offset: l.offset,
+        })
+        .collect()
+}
+
+/// Samples per parallel task: large enough to amortise scheduling, small enough to balance.
+pub(crate) const CHUNK: usize = 4096;
+
+fn run<F: Fetch, R: Recorder>(
+    k: &Kernel<'_, F>,
+    uv: &[[f32; 2]],
+    lod: Lod<'_>,
+    c: usize,
+    w0: f32,
+    h0: f32,
+    out: &mut [f32],
+) -> (Stats, R) {
+    let lp = k.s.lod;
+    let filter = k.s.filter;
+    let mode = match lod {
+        Lod::Level(_) => explicit_mode(filter),
+        _ => filter.mip_mode(),
+    };
+    let jac = filter.footprint() == Footprint::Jacobian;
+    out.par_chunks_mut(CHUNK * c)
+        .enumerate()
+        .map(|(ci, o)| {
+            let base = ci * CHUNK;
+            let mut st = Stats::default();
+            let mut rec = R::default();
+            for (s, px) in o.chunks_exact_mut(c).enumerate() {
+                let i = base + s;
+                let before = st;
+                let r = if jac {
+                    // The footprint filters: the whole Jacobian, in normalised units per pixel.
+                    let (dx, dy, lam) = match lod {
+                        // No derivatives: a point footprint (lambda -inf, then the clamps).
+                        Lod::Base => ([0.0; 2], [0.0; 2], f32::NEG_INFINITY),
+                        Lod::Derivatives { duv_dx, duv_dy } => {
+                            (duv_dx[i], duv_dy[i], lambda_base(duv_dx[i], duv_dy[i], w0, h0))
+                        }
+                        // An explicit level: an isotropic footprint 2^l level-0 texels across.
+                        Lod::Level(l) => {
+                            let e = l.exp2();
+                            ([e / w0, 0.0], [0.0, e / h0], l)
+                        }
+                    };
+                    k.footprint_sample(uv[i], dx, dy, lam, &mut st)
+                } else {
+                    let lambda = match lod {
+                        // No derivatives: lambda = -inf, still subject to the clamps (GL).
+                        Lod::Base => lp.apply(f32::NEG_INFINITY),
+                        Lod::Derivatives { duv_dx, duv_dy } => lp.apply(lambda_base(duv_dx[i], duv_dy[i], w0, h0)),
+                        Lod::Level(l) => lp.apply(l),
+                    };
+                    k.sample(uv[i], lambda, mode, &mut st)
+                };
+                rec.rec(&before, &st);
+                px.copy_from_slice(&r[..c]);
+            }
+            (st, rec)
+        })
+        .reduce(
+            || (Stats::default(), R::default()),
+            |mut a, b| {
+                a.0.add(&b.0);
+                a.1.merge_from(b.1);
+                a
+            },
+        )
+}

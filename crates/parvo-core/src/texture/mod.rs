@@ -1,0 +1,299 @@
+//! Textures: compact texel storage (8-bit stays 8-bit), the sRGB flag, and the
+//! mip pyramid stored level after level in one allocation.
+
+mod build;
+mod mip;
+mod pool;
+pub(crate) mod pyramid_simd;
+mod sat_table;
+
+pub use mip::PyramidFilter;
+pub(crate) use pool::{parked_bytes, release};
+pub use sat_table::SatTable;
+
+use crate::codec::{self as srgb, linear8_lut};
+use crate::error::{Error, Result};
+use build::{first_non_finite, IntSource, Level0};
+
+/// How texels are kept in memory. RGB is padded to RGBA so that an 8-bit texel
+/// is one 32-bit word (one gather per texel in SIMD code).
+#[derive(Debug, Clone)]
+pub enum Texels {
+    U8(Vec<u8>),
+    U16(Vec<u16>),
+    F32(Vec<f32>),
+}
+
+/// The scalar type of the input array.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleType {
+    U8,
+    U16,
+    F32,
+}
+
+/// Size and position of one mip level inside [`Texture::texels`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Level {
+    pub width: u32,
+    pub height: u32,
+    /// Index of the level's first texel (in texels, not scalars).
+    pub offset: usize,
+}
+
+/// Limits that keep hostile or accidental input harmless.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Largest level-0 texel count accepted (default 2^28).
+    pub max_texels: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { max_texels: 1 << 28 }
+    }
+}
+
+/// Options for building a texture.
+#[derive(Debug, Clone, Copy)]
+pub struct TextureOptions {
+    /// Colour channels hold sRGB-encoded values (decoded before any filtering).
+    pub srgb: bool,
+    /// Build the pyramid down to 1x1 (otherwise level 0 only).
+    pub mipmaps: bool,
+    pub pyramid_filter: PyramidFilter,
+    pub limits: Limits,
+}
+
+impl Default for TextureOptions {
+    fn default() -> Self {
+        TextureOptions { srgb: false, mipmaps: true, pyramid_filter: PyramidFilter::Box, limits: Limits::default() }
+    }
+}
+
+/// A texture with its mip pyramid. Level 0 is the image; level k+1 has size
+/// max(1, floor(n/2)) per axis, down to 1x1 (GL / Vulkan).
+#[derive(Debug, Clone)]
+pub struct Texture {
+    width: u32,
+    height: u32,
+    channels: u32,
+    /// Channels per stored texel: 1, 2 or 4 (RGB padded).
+    stored: u32,
+    srgb: bool,
+    sample_type: SampleType,
+    levels: Vec<Level>,
+    texels: Texels,
+    /// Level-0 summed-area table, built by the first `sat` sample.
+    sat: std::sync::OnceLock<SatTable>,
+}
+
+/// Number of leading channels that carry colour (and so are sRGB-encoded):
+/// grey and grey+alpha have one, RGB and RGBA three. Alpha never is encoded.
+#[must_use]
+pub fn colour_channels(channels: u32) -> u32 {
+    match channels {
+        1 | 2 => 1,
+        _ => 3,
+    }
+}
+
+fn stored_channels(channels: u32) -> u32 {
+    if channels == 3 {
+        4
+    } else {
+        channels
+    }
+}
+
+/// Level sizes of a full pyramid for a level-0 size.
+#[must_use]
+pub fn level_sizes(width: u32, height: u32) -> Vec<(u32, u32)> {
+    let mut v = vec![(width, height)];
+    let (mut w, mut h) = (width, height);
+    while w > 1 || h > 1 {
+        w = (w / 2).max(1);
+        h = (h / 2).max(1);
+        v.push((w, h));
+    }
+    v
+}
+
+pub(crate) fn check_shape(width: u32, height: u32, channels: u32, len: usize, limits: &Limits) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(Error::arg("array", format!("image has a zero size ({width}x{height}); need at least 1x1")));
+    }
+    if !(1..=4).contains(&channels) {
+        return Err(Error::arg("array", format!("{channels} channels; accepted: 1, 2, 3 or 4")));
+    }
+    let texels = width as u64 * height as u64;
+    if texels > limits.max_texels {
+        return Err(Error::TooLarge { texels, limit: limits.max_texels });
+    }
+    // Keeps every texel index, wrapped or not, far from i32 overflow (2 * size, 5 * size).
+    if width > (1 << 28) || height > (1 << 28) {
+        return Err(Error::arg("array", format!("side {}x{} above 2^28", width, height)));
+    }
+    let expect = texels * channels as u64;
+    if len as u64 != expect {
+        return Err(Error::arg("array", format!("{len} values for {width}x{height}x{channels} (= {expect})")));
+    }
+    Ok(())
+}
+
+impl Texture {
+    /// From 8-bit values, row-major, `channels` interleaved; row 0 is the top.
+    pub fn from_u8(data: &[u8], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
+        check_shape(width, height, channels, data.len(), &opts.limits)?;
+        let colour = colour_channels(channels) as usize;
+        let lin = linear8_lut();
+        let mut luts = [lin; 4];
+        if opts.srgb {
+            for l in luts.iter_mut().take(colour) {
+                *l = srgb::srgb8_table();
+            }
+        }
+        let src = IntSource { d: data, c: channels as usize, decode: |x: u8, ch: usize| luts[ch][x as usize] };
+        build::build(width, height, channels, SampleType::U8, Level0::U8(data, luts), &src, opts)
+    }
+
+    /// From 16-bit values (0..65535 maps to 0..1).
+    pub fn from_u16(data: &[u16], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
+        check_shape(width, height, channels, data.len(), &opts.limits)?;
+        let colour = colour_channels(channels) as usize;
+        let srgb = opts.srgb;
+        let decode = |x: u16, ch: usize| {
+            if srgb && ch < colour {
+                srgb::srgb16_table()[x as usize]
+            } else {
+                x as f32 * (1.0 / 65535.0)
+            }
+        };
+        let src = IntSource { d: data, c: channels as usize, decode };
+        build::build(width, height, channels, SampleType::U16, Level0::U16(data), &src, opts)
+    }
+
+    /// From float values. NaN and infinite texels are rejected: they would
+    /// spread through every filter and every mip level.
+    pub fn from_f32(data: &[f32], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
+        check_shape(width, height, channels, data.len(), &opts.limits)?;
+        if let Some(i) = first_non_finite(data) {
+            return Err(Error::arg("array", format!("texel value {} at flat index {i} is not finite", data[i])));
+        }
+        let colour = colour_channels(channels) as usize;
+        let c = channels as usize;
+        // Linear data is level 0 as it is: no copy before the one into the texture.
+        let decoded: Vec<f32>;
+        let lin: &[f32] = if opts.srgb {
+            decoded =
+                data.iter().enumerate().map(|(i, &x)| if i % c < colour { srgb::srgb_to_linear(x) } else { x }).collect();
+            &decoded
+        } else {
+            data
+        };
+        let src = (lin, c);
+        build::build(width, height, channels, SampleType::F32, Level0::Linear(lin), &src, opts)
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+    pub fn channels(&self) -> u32 {
+        self.channels
+    }
+    pub fn stored_channels(&self) -> u32 {
+        self.stored
+    }
+    pub fn srgb(&self) -> bool {
+        self.srgb
+    }
+    pub fn sample_type(&self) -> SampleType {
+        self.sample_type
+    }
+    pub fn levels(&self) -> &[Level] {
+        &self.levels
+    }
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+    pub fn texels(&self) -> &Texels {
+        &self.texels
+    }
+    /// Bytes of texel storage for the whole pyramid.
+    #[must_use]
+    pub fn storage_bytes(&self) -> usize {
+        match &self.texels {
+            Texels::U8(d) => d.len(),
+            Texels::U16(d) => d.len() * 2,
+            Texels::F32(d) => d.len() * 4,
+        }
+    }
+
+    /// Level `k` as linear float values, `channels` interleaved, row-major.
+    pub fn level_linear(&self, k: usize) -> Result<Vec<f32>> {
+        let lv = *self.levels.get(k).ok_or_else(|| {
+            Error::arg("level", format!("level {k} out of range; this texture has levels 0..={}", self.levels.len() - 1))
+        })?;
+        let n = lv.width as usize * lv.height as usize;
+        let c = self.channels as usize;
+        let mut out = vec![0.0; n * c];
+        for t in 0..n {
+            let px = self.fetch_linear(lv.offset + t);
+            out[t * c..t * c + c].copy_from_slice(&px[..c]);
+        }
+        Ok(out)
+    }
+
+    /// One stored texel (by absolute texel index) decoded to linear RGBA.
+    /// Missing channels read as 0 (colour) and 1 (alpha of a padded RGB texel).
+    #[inline(always)]
+    #[must_use]
+    pub fn fetch_linear(&self, idx: usize) -> [f32; 4] {
+        let sc = self.stored as usize;
+        let colour = colour_channels(self.channels) as usize;
+        let mut px = [0.0f32, 0.0, 0.0, 1.0];
+        match &self.texels {
+            Texels::U8(d) => {
+                let t = srgb::srgb8_table();
+                for ch in 0..sc {
+                    let x = d[idx * sc + ch];
+                    px[ch] = if self.srgb && ch < colour { t[x as usize] } else { linear8_lut()[x as usize] };
+                }
+            }
+            Texels::U16(d) => {
+                for ch in 0..sc {
+                    let x = d[idx * sc + ch];
+                    px[ch] =
+                        if self.srgb && ch < colour { srgb::srgb16_table()[x as usize] } else { x as f32 * (1.0 / 65535.0) };
+                }
+            }
+            Texels::F32(d) => {
+                px[..sc].copy_from_slice(&d[idx * sc..idx * sc + sc]);
+            }
+        }
+        px
+    }
+
+    /// The level-0 summed-area table, built on first use (an error if its memory
+    /// cannot be allocated).
+    pub fn sat_table(&self) -> Result<&SatTable> {
+        let cell = &self.sat;
+        if let Some(t) = cell.get() {
+            return Ok(t);
+        }
+        let t = SatTable::build(self)?;
+        // Two first calls at once may both build; one table is kept.
+        let _ = cell.set(t);
+        Ok(cell.get().expect("set above"))
+    }
+}
+
+impl Drop for Texture {
+    fn drop(&mut self) {
+        pool::give(std::mem::replace(&mut self.texels, Texels::U8(Vec::new())));
+    }
+}
+
