@@ -1,44 +1,57 @@
-//! SIMD sampling kernels for 8-bit textures stored four channels per texel
-//! (RGBA8, and RGB8 padded to RGBA8), so that a texel is one 32-bit word and
-//! one gather instruction fetches a texel per lane.
+//! SIMD sampling kernels: 8 (AVX2) or 16 (AVX-512) samples per step in
+//! structure-of-arrays registers, each kernel written once over the lane
+//! types of `lanes` (the tiny-skia pattern) and compiled once per backend.
 //!
-//! The kernels process 8 (AVX2) or 16 (AVX-512) samples per step in
-//! structure-of-arrays registers and follow the scalar reference in
-//! `crate::sample` operation by operation wherever a decision depends on it:
-//! wrap reduction, lambda (the same `lod::fast_log2`, no fused multiply-add),
-//! level choice, texel indices and wrap rules are bit-identical, so every
-//! sample reads the same texels with the same weights. Colours agree to a few
-//! ulp, not bit for bit: the blends use fused multiply-add; linear 8-bit texels
-//! are filtered as codes 0..255 and scaled by 1/255 once at the end; the
-//! AVX-512 kernel with VBMI looks the sRGB table up as 23-bit fixed point
-//! (each entry within 6e-8 of the float table) by byte permutes instead of
-//! gathers. The cost counters are counted from the lane masks exactly as the
-//! scalar path counts them: a lane that blends two levels has its gathers for
-//! the second level enabled by mask, a lane that does not reads nothing there,
-//! and a step where no lane needs a second level skips it.
+//! The kernels follow the scalar reference in `crate::sample` operation by
+//! operation wherever a decision depends on it: wrap reduction, lambda (the
+//! same `lod::fast_log2`, no fused multiply-add), level choice, texel indices
+//! and wrap rules are bit-identical, so every sample reads the same texels
+//! with the same weights. Colours agree to a few ulp, not bit for bit: the
+//! blends use fused multiply-add; integer texels are filtered as codes and
+//! scaled once at the end; the AVX-512 kernel with VBMI looks the 8-bit sRGB
+//! table up as 23-bit fixed point (each entry within 6e-8 of the float table)
+//! by byte permutes instead of gathers. The cost counters are counted from
+//! the lane masks exactly as the scalar path counts them: a lane that blends
+//! two levels has its gathers for the second level enabled by mask, a lane
+//! that does not reads nothing there, and a step where no lane needs a second
+//! level skips it.
 //!
-//! The footprint filter aniso has kernels on both (its probes are trilinear).
-//! Everything else (16-bit and float textures, 1- and 2-channel storage,
-//! the cubics, the other footprint filters) runs on the scalar path, as does every call on a CPU without AVX2
-//! and FMA. `crate::Backend` chooses; `PARVO_BACKEND` overrides `Auto`.
+//! Which (filter x texel format x backend) have a kernel (`Texture::
+//! resolve_backend` sends these, and only these, to SIMD; grey + alpha, the
+//! cubics, the other footprint filters and a CPU without AVX2 and FMA run the
+//! scalar reference; `crate::Backend` chooses, `PARVO_BACKEND` overrides `Auto`):
+//!
+//! | filter                               | texel format (`kernel`)                   | AVX2 | AVX-512 |
+//! |--------------------------------------|-------------------------------------------|------|---------|
+//! | GL filters (nearest / bilinear, every mip mode) | RGB8, RGBA8 (linear, sRGB), grey 8 | yes  | yes (sRGB: VBMI permutes where the CPU has them) |
+//! | GL filters                           | RGB16, RGBA16, grey 16 (linear, sRGB)     | yes  | yes     |
+//! | GL filters                           | RGB, RGBA, grey float                     | yes  | yes     |
+//! | aniso (trilinear probes; derivatives) | every format above                       | yes  | yes     |
+//! | in-place uint8 bilinear warp (`direct`) | grey, RGB, RGBA 8-bit where they lie   | no   | VBMI only |
 
 #![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 
-use crate::filter::MipMode;
-use crate::lod::{LevelChoice, LodParams};
-use crate::sample::{Backend, CostProfile, Stats, CHUNK};
-use crate::wrap::Wrap;
+// The crate items the kernels use, imported here once.
+pub(crate) use crate::filter::MipMode;
+pub(crate) use crate::lod::{LevelChoice, LodParams};
+pub(crate) use crate::sample::{Backend, CostProfile, Stats, CHUNK, MAX_PROBES};
+pub(crate) use crate::wrap::Wrap;
+pub(crate) use crate::{footprint::DENSE_LEVEL_BIAS, lod::LOG2_C, srgb};
 use rayon::prelude::*;
 
 #[cfg(target_arch = "x86_64")]
-mod avx2;
+mod aniso;
 #[cfg(target_arch = "x86_64")]
-mod avx512;
+mod direct;
+#[cfg(target_arch = "x86_64")]
+mod kernel;
+#[cfg(target_arch = "x86_64")]
+mod lanes;
 pub(crate) mod pyramid;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod warp512;
 #[cfg(target_arch = "x86_64")]
-pub(crate) use avx512::{direct_supported, remap_bilinear_direct, warp_bilinear_direct, Direct};
+pub(crate) use direct::{direct_supported, remap_bilinear_direct, warp_bilinear_direct, Direct};
 
 /// Tests only: make the AVX-512 kernel decode sRGB by table gathers even
 /// where the CPU has VBMI, so that both of its sRGB paths are checked.
@@ -67,9 +80,9 @@ pub(crate) struct Plan<'a> {
     pub srgb: bool,
     /// Output channels per sample: 1 (grey), 3 or 4.
     pub channels: usize,
-    /// The channels' scalar type (16-bit and float: AVX-512 only).
+    /// The channels' scalar type.
     pub scalar: Scalar,
-    /// The aniso filter (trilinear probes; AVX-512 and AVX2): max_aniso and probe_density.
+    /// The aniso filter (trilinear probes): max_aniso and probe_density.
     pub aniso: Option<(u32, f32)>,
     /// Record every sample's counters (aniso: per lane; the GL filters derive
     /// theirs from the totals).
@@ -100,10 +113,10 @@ pub(crate) fn best() -> Backend {
     *BEST.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
         {
-            if avx512::supported() {
+            if lanes::avx512::supported() {
                 return Backend::Avx512;
             }
-            if avx2::supported() {
+            if lanes::avx2::supported() {
                 return Backend::Avx2;
             }
         }
@@ -116,16 +129,9 @@ pub(crate) fn best() -> Backend {
 pub(crate) fn cpu_backend(req: Backend) -> Backend {
     let b = best();
     match req {
-        Backend::Auto => b,
-        Backend::Scalar => Backend::Scalar,
-        Backend::Avx2 => {
-            if b == Backend::Scalar {
-                Backend::Scalar
-            } else {
-                Backend::Avx2
-            }
-        }
-        Backend::Avx512 => b,
+        Backend::Auto | Backend::Avx512 => b,
+        Backend::Avx2 if b != Backend::Scalar => Backend::Avx2,
+        Backend::Avx2 | Backend::Scalar => Backend::Scalar,
     }
 }
 
@@ -166,15 +172,20 @@ pub(crate) fn run(
         )
 }
 
+/// The AVX-512 kernel decodes 8-bit sRGB by VBMI byte permutes.
+#[cfg(target_arch = "x86_64")]
+fn vbmi() -> bool {
+    is_x86_feature_detected!("avx512vbmi") && !NO_VBMI.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 #[allow(unused_variables)]
 fn chunk(be: Backend, p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_>, out: &mut [f32]) -> (Stats, Option<CostProfile>) {
     #[cfg(target_arch = "x86_64")]
     {
         // SAFETY: `cpu_backend` only returns a kernel whose CPU features were detected.
         match be {
-            Backend::Avx512 => return unsafe { avx512::chunk(p, uv, lod, out) },
-            Backend::Avx2 if p.aniso.is_some() => return unsafe { avx2::aniso_chunk(p, uv, lod, out) },
-            Backend::Avx2 => return (unsafe { avx2::chunk(p, uv, lod, out) }, None),
+            Backend::Avx512 => return unsafe { kernel::run::<lanes::avx512::Avx512>(p, uv, lod, out, vbmi()) },
+            Backend::Avx2 => return unsafe { kernel::run::<lanes::avx2::Avx2>(p, uv, lod, out, false) },
             _ => {}
         }
     }
