@@ -149,11 +149,14 @@ def check_mips(r, tmp):
         a = np.asarray(Image.open(p).convert("RGB"))
         assert a.shape[:2] == (64 >> k, 64 >> k), p
     png(levels[0])
-    # Williams' layout: the three channels in three quadrants, the next level in the fourth, side 2W
-    w = png(tmp / "williams.png", (128, 128))
+    assert (np.asarray(Image.open(levels[0]).convert("RGB")) == np.asarray(Image.open(tmp / "tex.png"))).all()
+    # Williams' layout (side 2W): level 0's red, green and blue in three quadrants,
+    # the same layout of level 1 in the fourth, recursively
+    w = png(tmp / "williams.png", (128, 128)).astype(np.int32)
     src = np.asarray(Image.open(tmp / "tex.png").convert("RGB")).astype(np.int32)
-    assert len(np.unique(w[:64, :64])) > 8 and len(np.unique(w[64:, 64:])) > 8
-    assert src.shape == (64, 64, 3)
+    l1 = np.asarray(Image.open(levels[1]).convert("RGB")).astype(np.int32)
+    assert (w[:64, :64, 0] == src[..., 0]).all() and (w[:64, 64:, 1] == src[..., 1]).all()
+    assert (w[64:, :64, 2] == src[..., 2]).all() and (w[64:96, 64:96, 0] == l1[..., 0]).all()
 
 
 def check_render_plane(r, tmp):
