@@ -357,3 +357,36 @@ def test_python_scene_file_snippet(monkeypatch):
     assert img.shape == (180, 320, 3)
     a = parvo.to_srgb8(img)
     assert len(np.unique(a.reshape(-1, 3), axis=0)) > 4  # at least a few level colours
+
+
+# ---------------------------------------------------------------- the documents themselves
+
+
+DOCS = [README, REPO / "docs" / "ARCHITECTURE.md", REPO / "docs" / "conventions.md",
+        REPO / "docs" / "vocabulary.md", REPO / "bench" / "README.md", REPO / "bench" / "results" / "notes.md"]
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.relative_to(REPO).as_posix())
+def test_links_stay_in_the_repository(doc):
+    # A clone has no ../shared/: documentation links resolve inside the repository.
+    for target in re.findall(r"\]\(([^)\s]+)\)", doc.read_text()):
+        if re.match(r"[a-z]+://", target):
+            continue
+        path = target.split("#", 1)[0]
+        resolved = (doc.parent / path).resolve()
+        assert resolved.is_relative_to(REPO), f"{doc.name}: link {target} leaves the repository"
+        assert resolved.exists(), f"{doc.name}: link {target} points at nothing"
+        if "#" in target and resolved.suffix == ".md":
+            anchor = target.split("#", 1)[1]
+            assert anchor in heading_anchors(resolved), f"{doc.name}: no heading #{anchor} in {path}"
+
+
+def heading_anchors(md: Path) -> set:
+    """GitHub's anchors: the heading lower-cased, punctuation dropped, spaces as hyphens."""
+    heads = re.findall(r"^#+ (.*)$", md.read_text(), flags=re.M)
+    return {re.sub(r"[^\w\- ]", "", h.lower()).replace(" ", "-") for h in heads}
+
+
+def test_readme_is_lean():
+    words = len(README.read_text().split())  # what `wc -w README.md` counts
+    assert words <= 1500, f"README.md has {words} words; the per-CPU details belong in bench/results/notes.md"
