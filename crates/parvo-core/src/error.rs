@@ -3,7 +3,10 @@
 use std::fmt;
 
 /// Everything that can go wrong when building or sampling a texture.
+/// Non-exhaustive: match on [`Error::kind`] to classify an error (the Python
+/// binding builds its exception classes from it).
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Error {
     /// An argument has the wrong shape, size or value. `arg` names it.
     InvalidArgument { arg: &'static str, message: String },
@@ -13,7 +16,48 @@ pub enum Error {
     TooLarge { texels: u64, limit: u64 },
 }
 
+/// The class of an [`Error`], stable across new variants and fields.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    InvalidArgument,
+    UnknownName,
+    TooLarge,
+}
+
+impl ErrorKind {
+    pub const ALL: [ErrorKind; 3] = [ErrorKind::InvalidArgument, ErrorKind::UnknownName, ErrorKind::TooLarge];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorKind::InvalidArgument => "invalid-argument",
+            ErrorKind::UnknownName => "unknown-name",
+            ErrorKind::TooLarge => "too-large",
+        }
+    }
+}
+
 impl Error {
+    /// Which class of error this is.
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::InvalidArgument { .. } => ErrorKind::InvalidArgument,
+            Error::UnknownName { .. } => ErrorKind::UnknownName,
+            Error::TooLarge { .. } => ErrorKind::TooLarge,
+        }
+    }
+
+    /// The argument (or, for an unknown name, the kind of name) the error is about.
+    #[must_use]
+    pub fn subject(&self) -> &'static str {
+        match self {
+            Error::InvalidArgument { arg, .. } => arg,
+            Error::UnknownName { kind, .. } => kind,
+            Error::TooLarge { .. } => "max_texels",
+        }
+    }
+
     pub(crate) fn arg(arg: &'static str, message: impl Into<String>) -> Self {
         Error::InvalidArgument { arg, message: message.into() }
     }
@@ -35,5 +79,22 @@ impl fmt::Display for Error {
 }
 
 impl std::error::Error for Error {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kind_classifies_every_variant() {
+        let e = Error::arg("uv", "must be finite");
+        assert_eq!((e.kind(), e.subject()), (ErrorKind::InvalidArgument, "uv"));
+        let e = Error::UnknownName { kind: "filter", name: "x".into(), accepted: vec!["nearest"] };
+        assert_eq!((e.kind(), e.subject()), (ErrorKind::UnknownName, "filter"));
+        let e = Error::TooLarge { texels: 5, limit: 4 };
+        assert_eq!(e.kind(), ErrorKind::TooLarge);
+        let names: Vec<_> = ErrorKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(names, ["invalid-argument", "unknown-name", "too-large"]);
+    }
+}
 
 pub type Result<T> = std::result::Result<T, Error>;

@@ -5,9 +5,9 @@
 //! pixels without a source point and the largest GL rho, in one parallel
 //! pass. Pure computation.
 //!
-//! The estimate is the one of python/parvo/warp.py's `_axis_derivative` (its
-//! reference implementation; `parvo.warp.map_jacobian`'s docstring is the
-//! specification), computed in f64: central differences where the map is
+//! The estimate is the one of the numpy model's `_axis_derivative`
+//! (tests/python/warp_reference.py; `parvo.warp.map_jacobian`'s docstring is
+//! the specification), computed in f64: central differences where the map is
 //! smooth; elsewhere (edges, next to non-finite values, across
 //! discontinuities) second-order one-sided differences (3 d0 - d1) / 2 from
 //! the two steps on one side. A discontinuity: the steps to the two
@@ -21,9 +21,9 @@ use crate::error::{Error, Result};
 use rayon::prelude::*;
 
 /// A step is a discontinuity when it is longer than `JUMP_RATIO` times the
-/// other side's step plus `JUMP_PIXELS` (python/parvo/warp.py's `_JUMP_RATIO`).
+/// other side's step plus `JUMP_PIXELS` (tests/python/warp_reference.py's `_JUMP_RATIO`).
 pub const JUMP_RATIO: f64 = 4.0;
-/// See [`JUMP_RATIO`] (python/parvo/warp.py's `_JUMP_PIXELS`).
+/// See [`JUMP_RATIO`] (tests/python/warp_reference.py's `_JUMP_PIXELS`).
 pub const JUMP_PIXELS: f64 = 1.0;
 
 const K: f64 = JUMP_RATIO - 1.0;
@@ -548,6 +548,71 @@ fn remap_coords_isa<T: Real>(
     Ok(RemapCoords { any_invalid: any, rho_max: with_derivs.then(|| r2.sqrt()) })
 }
 
+/// [`remap_coords`] with a given Jacobian instead of the one estimated from the
+/// maps: `jacobian` is (rows, cols, 2, 2) row-major in pixels per pixel, as
+/// [`map_jacobian`] writes it ([dx/dcol, dx/drow, dy/dcol, dy/drow] per pixel).
+/// uv as [`remap_coords`] (the same bits); `dx[p]` = (J00 / W, J10 / H), `dy[p]`
+/// = (J01 / W, J11 / H) in f64, rounded once to f32. Pixels whose uv is not
+/// finite get uv NaN and zero derivatives; a non-finite Jacobian entry at a
+/// finite uv is passed on as it is (the sampler takes it as a point footprint).
+/// rho_max as [`remap_coords`]'s, from the f32 derivatives written.
+#[allow(clippy::too_many_arguments)]
+pub fn remap_coords_jacobian<T: Real, J: Real>(
+    map_x: &[T],
+    map_y: &[T],
+    jacobian: &[J],
+    rows: usize,
+    cols: usize,
+    width: u32,
+    height: u32,
+    uv: &mut [[f32; 2]],
+    dx: &mut [[f32; 2]],
+    dy: &mut [[f32; 2]],
+) -> Result<RemapCoords> {
+    let m = Maps::new(map_x, map_y, rows, cols)?;
+    if width == 0 || height == 0 {
+        return Err(Error::arg("width", format!("source image of {width} x {height}; need at least 1 x 1")));
+    }
+    let n = map_x.len();
+    if jacobian.len() != 4 * n {
+        return Err(Error::arg("jacobian", format!("{} values, need {} ({rows} x {cols} x 2 x 2)", jacobian.len(), 4 * n)));
+    }
+    for (arg, len) in [("uv", uv.len()), ("dx", dx.len()), ("dy", dy.len())] {
+        if len != n {
+            return Err(Error::arg(arg, format!("{len} pairs, need {n}")));
+        }
+    }
+    let (w, h) = (width as f64, height as f64);
+    let k = Scale { iw: (1.0 / w) as f32, ih: (1.0 / h) as f32, sx: 1.0 / w, sy: 1.0 / h, w, h };
+    let step = BAND_PIXELS;
+    let (any, r2) = uv
+        .par_chunks_mut(step)
+        .zip(dx.par_chunks_mut(step).zip(dy.par_chunks_mut(step)))
+        .enumerate()
+        .map(|(bi, (ou, (odx, ody)))| {
+            let base = bi * step;
+            let (mut bad, mut r2) = (false, 0.0f64);
+            for i in 0..ou.len() {
+                let p = base + i;
+                let q = k.uv([m.x[p].to_f64(), m.y[p].to_f64()]);
+                let ok = q[0].is_finite() & q[1].is_finite();
+                let j = &jacobian[4 * p..4 * p + 4];
+                let a = [(j[0].to_f64() * k.sx) as f32, (j[2].to_f64() * k.sy) as f32];
+                let b = [(j[1].to_f64() * k.sx) as f32, (j[3].to_f64() * k.sy) as f32];
+                let (q, a, b) = if ok { (q, a, b) } else { ([f32::NAN; 2], [0.0; 2], [0.0; 2]) };
+                ou[i] = q;
+                odx[i] = a;
+                ody[i] = b;
+                let rho = k.rho2(a).max(k.rho2(b));
+                r2 = if rho > r2 { rho } else { r2 };
+                bad |= !ok;
+            }
+            (bad, r2)
+        })
+        .reduce(|| (false, 0.0), |a, b| (a.0 | b.0, if b.1 > a.1 { b.1 } else { a.1 }));
+    Ok(RemapCoords { any_invalid: any, rho_max: Some(r2.sqrt()) })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -908,5 +973,25 @@ mod tests {
         let big = [1e300, 0.0, 1.0, 2.0];
         assert!(remap_coords(&big, &y, 2, 2, 4, 4, &mut uv, None).unwrap().any_invalid);
         assert!(uv[0][0].is_nan() && uv[1][0] == 0.5 / 4.0);
+    }
+
+    #[test]
+    fn given_jacobian_becomes_the_derivatives() {
+        // A 2 x 3 map onto a 4 x 8 image; J = [[2, 0.5], [-1, 3]] everywhere.
+        let (rows, cols) = (2usize, 3usize);
+        let x: Vec<f64> = (0..6).map(|p| (p % cols) as f64 * 2.0).collect();
+        let mut y: Vec<f64> = (0..6).map(|p| (p / cols) as f64).collect();
+        y[4] = f64::NAN;
+        let jac: Vec<f32> = (0..6).flat_map(|_| [2.0f32, 0.5, -1.0, 3.0]).collect();
+        let (mut uv, mut dx, mut dy) = (vec![[0.0f32; 2]; 6], vec![[0.0f32; 2]; 6], vec![[0.0f32; 2]; 6]);
+        let r = remap_coords_jacobian(&x, &y, &jac, rows, cols, 8, 4, &mut uv, &mut dx, &mut dy).unwrap();
+        assert!(r.any_invalid);
+        assert_eq!(uv[1], [2.5 / 8.0, 0.5 / 4.0]);
+        assert_eq!((dx[0], dy[0]), ([2.0 / 8.0, -1.0 / 4.0], [0.5 / 8.0, 3.0 / 4.0]));
+        assert!(uv[4][0].is_nan() && dx[4] == [0.0; 2] && dy[4] == [0.0; 2]);
+        // rho = max(|(2, -1)|, |(0.5, 3)|) in texels.
+        assert!((r.rho_max.unwrap() - (0.25f64 + 9.0).sqrt()).abs() < 1e-6);
+        let e = remap_coords_jacobian(&x, &y, &jac[..8], rows, cols, 8, 4, &mut uv, &mut dx, &mut dy);
+        assert!(matches!(e, Err(Error::InvalidArgument { arg: "jacobian", .. })));
     }
 }

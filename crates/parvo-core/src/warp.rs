@@ -13,7 +13,7 @@
 
 use crate::error::{Error, Result};
 use crate::lod::lambda_base;
-use crate::sample::{Lod, Sampler, Stats};
+use crate::sample::{Backend, Lod, Sampler, Stats};
 use crate::srgb;
 use crate::texture::{colour_channels, Texture};
 use crate::Filter;
@@ -46,6 +46,49 @@ pub struct WarpParams {
     /// GL's magnification rule for `ewa` (whose Gaussian blurs at 1:1): bilinear
     /// where lambda <= 0, ewa where lambda >= 1, blended linearly in lambda between.
     pub ewa_magnify_bilinear: bool,
+    /// Fold source points by [`reflect_coords`] before sampling (numpy's
+    /// `reflect` border); the sampler's wraps then apply to what a footprint
+    /// reads beyond the edge.
+    pub reflect: bool,
+    /// Which sampler implementation runs (see [`Backend`]).
+    pub backend: Backend,
+}
+
+/// numpy's and scikit-image's `reflect` border (cv2's `BORDER_REFLECT_101`:
+/// `dcb|abcd|cba`, the edge texel not repeated) on normalised coordinates of a
+/// `width` x `height` image: the pixel coordinate x = u W - 1/2 is reflected
+/// about the first and last texel centres, period 2 (W - 1), and the u
+/// components of the derivatives change sign where the fold mirrors (likewise
+/// v). Point filters then read what they read on the reflected image: their
+/// kernels are even, so the interpolant of an even-symmetric sequence is
+/// even-symmetric about the same texel. A footprint that reaches beyond the
+/// edge reads what the sampler's wrap gives there. Non-finite uv stay as they are.
+pub fn reflect_coords(uv: &mut [[f32; 2]], mut derivs: Option<(&mut [[f32; 2]], &mut [[f32; 2]])>, width: u32, height: u32) {
+    let fold = |u: f32, size: u32| -> (f32, bool) {
+        if size == 1 || !u.is_finite() {
+            return (if u.is_finite() { 0.5 } else { u }, false);
+        }
+        let s = size as f64;
+        let period = 2.0 * (s - 1.0);
+        let t = (u as f64 * s - 0.5).rem_euclid(period);
+        let (x, flip) = if t > s - 1.0 { (period - t, true) } else { (t, false) };
+        (((x + 0.5) / s) as f32, flip)
+    };
+    for (k, q) in uv.iter_mut().enumerate() {
+        let (u, fu) = fold(q[0], width);
+        let (v, fv) = fold(q[1], height);
+        *q = [u, v];
+        if let Some((dx, dy)) = derivs.as_mut() {
+            for d in [&mut dx[k], &mut dy[k]] {
+                if fu {
+                    d[0] = -d[0];
+                }
+                if fv {
+                    d[1] = -d[1];
+                }
+            }
+        }
+    }
 }
 
 /// Where the result goes: `rows * cols * channels` values, row-major,
@@ -246,6 +289,8 @@ struct Filtering {
     derivatives: bool,
     cval: [f32; 4],
     ewa_magnify_bilinear: bool,
+    reflect: bool,
+    backend: Backend,
 }
 
 /// Sample one block (uv, optional derivatives, pixels to fill with cval) into
@@ -259,12 +304,19 @@ fn sample_block(
     aux: &mut Vec<f32>,
     lin: &mut [f32],
 ) -> Result<Stats> {
+    if f.reflect {
+        let mut u = uv.to_vec();
+        let mut dd = d.map(|(a, b)| (a.to_vec(), b.to_vec()));
+        reflect_coords(&mut u, dd.as_mut().map(|(a, b)| (&mut a[..], &mut b[..])), tex.width(), tex.height());
+        let g = Filtering { reflect: false, ..*f };
+        return sample_block(tex, &g, &u, dd.as_ref().map(|(a, b)| (&a[..], &b[..])), bad, aux, lin);
+    }
     let c = tex.channels() as usize;
     let lod = match d {
         Some((dx, dy)) if f.derivatives => Lod::Derivatives { duv_dx: dx, duv_dy: dy },
         _ => Lod::Base,
     };
-    let mut st = tex.sample(&f.sampler, uv, lod, lin)?;
+    let mut st = tex.sample_with(&f.sampler, uv, lod, lin, f.backend)?;
     if let (true, Filter::Ewa, Some((dx, dy))) = (f.ewa_magnify_bilinear && f.derivatives, f.sampler.filter, d) {
         st.add(&blend_bilinear(tex, f, uv, dx, dy, aux, lin)?);
     }
@@ -411,6 +463,8 @@ pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Re
         derivatives: p.derivatives,
         cval: p.cval,
         ewa_magnify_bilinear: p.ewa_magnify_bilinear,
+        reflect: p.reflect,
+        backend: p.backend,
     };
     let cols = p.cols as usize;
     drive(tex, out, |s, base, n, lin| {
@@ -457,8 +511,9 @@ pub fn warp_bilinear_u8(
     if p.sampler.filter != Filter::Bilinear {
         return Err(Error::arg("filter", format!("{} given; this warp is bilinear only", p.sampler.filter)));
     }
+    // The in-place kernel computes its own source points: a reflected warp takes the texture path.
     #[cfg(target_arch = "x86_64")]
-    if let Some(d) = direct_image(data, width, height, channels, srgb, &p.sampler, p.cval)? {
+    if let (false, Some(d)) = (p.reflect, direct_image(data, width, height, channels, srgb, &p.sampler, p.cval)?) {
         check_params(p, channels, out.len())?;
         let nm = NormMap::new(&p.map, width, height, p.side);
         let cols = p.cols as usize;
@@ -530,12 +585,18 @@ pub fn remap_bilinear_u8(
     srgb: bool,
     sampler: &Sampler,
     uv: &[[f32; 2]],
-    cval: [f32; 4],
+    o: &RemapOptions,
     out: &mut [u8],
 ) -> Result<Stats> {
     if sampler.filter != Filter::Bilinear {
         return Err(Error::arg("filter", format!("{} given; this remap is bilinear only", sampler.filter)));
     }
+    if o.reflect {
+        let mut u = uv.to_vec();
+        reflect_coords(&mut u, None, width, height);
+        return remap_bilinear_u8(data, width, height, channels, srgb, sampler, &u, &RemapOptions { reflect: false, ..*o }, out);
+    }
+    let cval = o.cval;
     #[cfg(target_arch = "x86_64")]
     if let Some(d) = direct_image(data, width, height, channels, srgb, sampler, cval)? {
         let c = d.channels;
@@ -554,22 +615,32 @@ pub fn remap_bilinear_u8(
         return Ok(direct_stats(uv.len() as u64, fin));
     }
     let tex = Texture::from_u8(data, width, height, channels, level0_only(srgb))?;
-    remap_encoded(&tex, sampler, uv, None, cval, false, WarpOutput::U8(out))
+    remap_encoded(&tex, sampler, uv, None, &RemapOptions { ewa_magnify_bilinear: false, ..*o }, WarpOutput::U8(out))
+}
+
+/// What [`remap_encoded`] does besides sampling: the fields of [`WarpParams`]
+/// of the same names.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RemapOptions {
+    pub cval: [f32; 4],
+    pub ewa_magnify_bilinear: bool,
+    pub reflect: bool,
+    pub backend: Backend,
 }
 
 /// Sample given coordinates (a remap's) and encode the result into `out` in
 /// one parallel pass (no float image of the whole output). Samples whose uv
-/// is not finite get `cval` (linear). `derivatives`: the Jacobian per sample
-/// in normalised units (None: level 0). `ewa_magnify_bilinear` as in [`WarpParams`].
+/// is not finite get `o.cval` (linear). `derivatives`: the Jacobian per sample
+/// in normalised units (None: level 0).
 pub fn remap_encoded(
     tex: &Texture,
     sampler: &Sampler,
     uv: &[[f32; 2]],
     derivatives: Option<(&[[f32; 2]], &[[f32; 2]])>,
-    cval: [f32; 4],
-    ewa_magnify_bilinear: bool,
+    o: &RemapOptions,
     out: WarpOutput<'_>,
 ) -> Result<Stats> {
+    let cval = o.cval;
     sampler.validate()?;
     let n = uv.len();
     let need = n * tex.channels() as usize;
@@ -584,7 +655,14 @@ pub fn remap_encoded(
     if cval.iter().any(|x| !x.is_finite()) {
         return Err(Error::arg("cval", "must be finite"));
     }
-    let f = Filtering { sampler: *sampler, derivatives: derivatives.is_some(), cval, ewa_magnify_bilinear };
+    let f = Filtering {
+        sampler: *sampler,
+        derivatives: derivatives.is_some(),
+        cval,
+        ewa_magnify_bilinear: o.ewa_magnify_bilinear,
+        reflect: o.reflect,
+        backend: o.backend,
+    };
     drive(tex, out, |s, base, n, lin| {
         let u = &uv[base..base + n];
         s.bad.clear();
@@ -626,7 +704,7 @@ fn blend_bilinear(
     let sub: Vec<[f32; 2]> = idx.iter().map(|&i| uv[i]).collect();
     aux.resize(sub.len() * c, 0.0);
     let bil = Sampler { filter: Filter::Bilinear, ..f.sampler };
-    let st = tex.sample(&bil, &sub, Lod::Base, aux)?;
+    let st = tex.sample_with(&bil, &sub, Lod::Base, aux, f.backend)?;
     for (k, &i) in idx.iter().enumerate() {
         let (e, b) = (&mut lin[i * c..i * c + c], &aux[k * c..k * c + c]);
         for ch in 0..c {
@@ -764,6 +842,10 @@ mod tests {
             .collect()
     }
 
+    fn opts(cval: [f32; 4], ewa_magnify_bilinear: bool) -> RemapOptions {
+        RemapOptions { cval, ewa_magnify_bilinear, reflect: false, backend: Backend::Auto }
+    }
+
     fn params(filter: Filter, rows: u32, cols: u32, map: [[f64; 3]; 3]) -> WarpParams {
         WarpParams {
             map,
@@ -774,6 +856,8 @@ mod tests {
             side: 1.0,
             cval: [0.0; 4],
             ewa_magnify_bilinear: true,
+            reflect: false,
+            backend: Backend::Auto,
         }
     }
 
@@ -952,7 +1036,7 @@ mod tests {
                         })
                         .collect();
                     let mut o = vec![0u8; 64 * c as usize];
-                    remap_bilinear_u8(img, w, h, c, srgb, &p.sampler, &uv, [0.0; 4], &mut o).unwrap();
+                    remap_bilinear_u8(img, w, h, c, srgb, &p.sampler, &uv, &opts([0.0; 4], false), &mut o).unwrap();
                     for (k, px) in o.chunks_exact(c as usize).enumerate() {
                         let t = (w * h - 1 - (k as u32 % 16)) as usize * c as usize;
                         assert_eq!(px, &data[t..t + c as usize], "texel {t}, {c} channels");
@@ -994,13 +1078,13 @@ mod tests {
                     for n in [613usize, 600, 17, 1] {
                         let k = n * c as usize;
                         let (mut a, mut b) = (vec![1u8; k], vec![2u8; k]);
-                        let sa = remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[..n], cval, &mut a).unwrap();
-                        let sb = remap_encoded(&tex, &s, &uv[..n], None, cval, false, WarpOutput::U8(&mut b)).unwrap();
+                        let sa = remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[..n], &opts(cval, false), &mut a).unwrap();
+                        let sb = remap_encoded(&tex, &s, &uv[..n], None, &opts(cval, false), WarpOutput::U8(&mut b)).unwrap();
                         same_as_texture_path(&a, &b, c, &format!("srgb {srgb}, {wrap:?}, {n} samples"));
                         assert_eq!(sa, sb);
                     }
                     let mut o = vec![0u8; 2 * c as usize];
-                    remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[7..9], cval, &mut o).unwrap();
+                    remap_bilinear_u8(&data, w, h, c, srgb, &s, &uv[7..9], &opts(cval, false), &mut o).unwrap();
                     let (l, f) = (((w * h - 1) * c) as usize, c as usize);
                     assert_eq!((&o[..f], &o[f..]), (&data[l..l + f], &data[..f]), "texel centres return the texels");
                 }
@@ -1009,11 +1093,11 @@ mod tests {
         let data = noise(16 * 16 * 3, 1);
         let s = Sampler::new(Filter::Bilinear, Wrap::Repeat);
         let mut o = vec![0u8; 4 * 3];
-        assert!(remap_bilinear_u8(&data[1..], 16, 16, 3, true, &s, &uv[..4], [0.0; 4], &mut o).is_err());
-        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &s, &uv[..3], [0.0; 4], &mut o).is_err());
-        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &s, &uv[..4], [f32::NAN; 4], &mut o).is_err());
+        assert!(remap_bilinear_u8(&data[1..], 16, 16, 3, true, &s, &uv[..4], &opts([0.0; 4], false), &mut o).is_err());
+        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &s, &uv[..3], &opts([0.0; 4], false), &mut o).is_err());
+        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &s, &uv[..4], &opts([f32::NAN; 4], false), &mut o).is_err());
         let a = Sampler::new(Filter::Aniso, Wrap::Repeat);
-        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &a, &uv[..4], [0.0; 4], &mut o).is_err());
+        assert!(remap_bilinear_u8(&data, 16, 16, 3, true, &a, &uv[..4], &opts([0.0; 4], false), &mut o).is_err());
     }
 
     #[test]
@@ -1038,7 +1122,7 @@ mod tests {
             let mut b = a.clone();
             warp_projective(&t, &p, WarpOutput::U8(&mut a)).unwrap();
             let d = p.derivatives.then_some((&dx[..], &dy[..]));
-            remap_encoded(&t, &p.sampler, &uv, d, p.cval, true, WarpOutput::U8(&mut b)).unwrap();
+            remap_encoded(&t, &p.sampler, &uv, d, &opts(p.cval, true), WarpOutput::U8(&mut b)).unwrap();
             assert_eq!(a, b, "{f:?}");
         }
     }
@@ -1113,5 +1197,27 @@ mod tests {
         p.map = id;
         p.rows = 0;
         assert!(warp_projective(&t, &p, WarpOutput::U8(&mut [])).is_err());
+    }
+
+    #[test]
+    fn reflect_folds_as_numpy_pad_reflect() {
+        // numpy.pad(arange(5), 3, mode="reflect") = 3 2 1 | 0 1 2 3 4 | 3 2 1, and on with period 8.
+        let xs: Vec<i32> = (-3..16).collect();
+        let mut uv: Vec<[f32; 2]> = xs.iter().map(|&x| [((x as f64 + 0.5) / 5.0) as f32, 0.3]).collect();
+        let mut dx = vec![[1.0f32, 2.0]; uv.len()];
+        let mut dy = vec![[-1.0f32, 3.0]; uv.len()];
+        reflect_coords(&mut uv, Some((&mut dx, &mut dy)), 5, 1);
+        let got: Vec<i32> = uv.iter().map(|q| (q[0] as f64 * 5.0 - 0.5).round() as i32).collect();
+        assert_eq!(got, [3, 2, 1, 0, 1, 2, 3, 4, 3, 2, 1, 0, 1, 2, 3, 4, 3, 2, 1]);
+        for (k, &x) in xs.iter().enumerate() {
+            assert!((uv[k][0] as f64 * 5.0 - 0.5 - got[k] as f64).abs() < 1e-5);
+            // d(folded)/d(x) is -1 on the mirrored stretches: (-3..0) and (5..8), (13..16).
+            let s = if (x < 0) || (5..8).contains(&x) || (13..16).contains(&x) { -1.0 } else { 1.0 };
+            assert_eq!((dx[k], dy[k]), ([s, 2.0], [-s, 3.0]), "x = {x}");
+            assert_eq!(uv[k][1], 0.5, "a 1-texel axis folds onto its texel");
+        }
+        let mut nan = [[f32::NAN, 0.5]];
+        reflect_coords(&mut nan, None, 5, 5);
+        assert!(nan[0][0].is_nan() && nan[0][1] == 0.5);
     }
 }
