@@ -1,23 +1,51 @@
 //! Thin PyO3 bindings: numpy arrays in and out, the GIL released for every
-//! batch, Rust errors mapped onto ValueError / OSError, and panics caught at
-//! the boundary so that none reaches Python. Argument checking and
-//! normalisation (shapes, dtypes, names) live in python/parvo/_texture.py.
+//! batch, Rust errors mapped onto parvo's exception classes (errors.rs: each
+//! also a ValueError or an OSError), and panics caught at the boundary so that
+//! none reaches Python. Argument checking and normalisation (shapes, dtypes,
+//! names) live in python/parvo/_texture.py and warp.py; the names and limits
+//! they check against are this module's constants.
 
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3};
 use parvo_core::{
     Backend, Cost, CostProfile, Filter, Lod, LodParams, PyramidFilter, Sampler, Stats, Texture, TextureOptions, Wrap,
 };
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
 
+mod errors;
 mod raster;
 
 fn core_err(e: parvo_core::Error) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    errors::core_error(e)
+}
+
+/// The binding's own argument checks: InvalidArgumentError (a ValueError), `arg`
+/// the name before the message's first colon.
+fn arg_err(msg: impl Into<String>) -> PyErr {
+    let m = msg.into();
+    let arg = m.split_once(':').map(|(a, _)| a.to_string());
+    Python::with_gil(|py| errors::error(py, errors::Class::InvalidArgument, m, arg.as_deref()))
+}
+
+/// The backend every sample and warp call runs: `PARVO_BACKEND` (`auto`,
+/// `scalar`, `avx2`, `avx512`; case and surrounding blanks ignored) read once,
+/// at the first call; unset or an unknown name is `auto`, as the core's
+/// `Backend::from_env` takes it.
+fn backend() -> Backend {
+    static B: std::sync::OnceLock<Backend> = std::sync::OnceLock::new();
+    *B.get_or_init(|| {
+        std::env::var("PARVO_BACKEND").ok().and_then(|v| v.trim().to_ascii_lowercase().parse().ok()).unwrap_or_default()
+    })
+}
+
+/// The backend this process runs (see [`backend`]), by name.
+#[pyfunction]
+fn _backend() -> &'static str {
+    backend().name()
 }
 
 /// Run `f` without the GIL, turning a panic into RuntimeError instead of unwinding into Python.
@@ -60,7 +88,7 @@ fn derivative_pairs<'a>(
     let dy = duv_dy.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
     match (dx, dy) {
         (Ok(a), Ok(b)) => Ok((a, b)),
-        _ => Err(PyValueError::new_err("duv_dx/duv_dy: must be C-contiguous")),
+        _ => Err(arg_err("duv_dx/duv_dy: must be C-contiguous")),
     }
 }
 
@@ -108,10 +136,10 @@ fn build<T: numpy::Element + Sync>(
 ) -> PyResult<TextureCore> {
     let shape = array.shape();
     if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize {
-        return Err(PyValueError::new_err("array: side too large"));
+        return Err(arg_err("array: side too large"));
     }
     let (h, w, c) = (shape[0] as u32, shape[1] as u32, shape[2] as u32);
-    let data = array.as_slice().map_err(|_| PyValueError::new_err("array: must be C-contiguous"))?;
+    let data = array.as_slice().map_err(|_| arg_err("array: must be C-contiguous"))?;
     let t = guarded(py, || from(data, w, h, c, opts))?.map_err(core_err)?;
     Ok(TextureCore { inner: Arc::new(t) })
 }
@@ -124,8 +152,8 @@ fn with_output<'py>(
     f: impl FnOnce(parvo_core::warp::WarpOutput<'_>) -> parvo_core::Result<Stats> + Send,
 ) -> PyResult<Stats> {
     use parvo_core::warp::WarpOutput;
-    let busy = |_| PyValueError::new_err("out: must be writeable and must not share memory with an input");
-    let contig = |_| PyValueError::new_err("out: must be C-contiguous");
+    let busy = |_| arg_err("out: must be writeable and must not share memory with an input");
+    let contig = |_| arg_err("out: must be C-contiguous");
     if let Ok(a) = out.downcast::<PyArray2<u8>>() {
         let mut rw = a.try_readwrite().map_err(busy)?;
         let d = rw.as_slice_mut().map_err(contig)?;
@@ -200,8 +228,8 @@ impl TextureCore {
     ) -> PyResult<Self> {
         let opts = options(false, mip_filter, max_texels, mipmaps)?;
         let lo = parvo_io::LoadOptions { max_texels, ..Default::default() };
-        let t = guarded(py, || -> Result<Texture, String> {
-            let img = parvo_io::load_image(&path, lo).map_err(|e| e.to_string())?;
+        let t = guarded(py, || -> Result<Texture, parvo_io::IoError> {
+            let img = parvo_io::load_image(&path, lo)?;
             let o = TextureOptions { srgb: srgb.unwrap_or(img.default_srgb), ..opts };
             let (w, h, c) = (img.width, img.height, img.channels);
             match &img.data {
@@ -209,9 +237,9 @@ impl TextureCore {
                 parvo_io::ImageData::U16(d) => Texture::from_u16(d, w, h, c, o),
                 parvo_io::ImageData::F32(d) => Texture::from_f32(d, w, h, c, o),
             }
-            .map_err(|e| format!("{}: {e}", path.display()))
+            .map_err(|source| parvo_io::IoError::Core { path: path.clone(), source })
         })?
-        .map_err(PyOSError::new_err)?;
+        .map_err(|e| errors::io_error(&e))?;
         Ok(TextureCore { inner: Arc::new(t) })
     }
 
@@ -250,7 +278,7 @@ impl TextureCore {
 
     fn level_size(&self, k: usize) -> PyResult<(u32, u32)> {
         let lv = self.inner.levels().get(k).ok_or_else(|| {
-            PyValueError::new_err(format!("level: {k} out of range 0..={}", self.inner.level_count() - 1))
+            arg_err(format!("level: {k} out of range 0..={}", self.inner.level_count() - 1))
         })?;
         Ok((lv.width, lv.height))
     }
@@ -290,18 +318,18 @@ impl TextureCore {
         let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams { lod_bias, min_lod, max_lod }, max_aniso, spp, probe_density)?;
         let n = uv.shape()[0];
         let c = self.inner.channels() as usize;
-        let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
+        let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
         let (dx, dy) = derivative_pairs(&duv_dx, &duv_dy)?;
         let lod = match (level, dx, dy) {
             (Some(l), _, _) => Lod::Level(l),
             (None, Some(a), Some(b)) => Lod::Derivatives { duv_dx: a, duv_dy: b },
             (None, None, None) => Lod::Base,
-            _ => return Err(PyValueError::new_err("duv_dx/duv_dy: give both or neither")),
+            _ => return Err(arg_err("duv_dx/duv_dy: give both or neither")),
         };
         let arr = match out {
             Some(o) => {
                 if o.shape() != [n, c] {
-                    return Err(PyValueError::new_err(format!("out: shape {:?}, need ({n}, {c})", o.shape())));
+                    return Err(arg_err(format!("out: shape {:?}, need ({n}, {c})", o.shape())));
                 }
                 o
             }
@@ -310,14 +338,14 @@ impl TextureCore {
         let st: (Stats, Option<CostProfile>) = {
             let mut rw = arr
                 .try_readwrite()
-                .map_err(|_| PyValueError::new_err("out: must be writeable and must not share memory with an input"))?;
-            let dst = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
+                .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
+            let dst = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
             let t = &self.inner;
             if profile {
-                let (s, p) = guarded(py, || t.sample_profiled(&sampler, uvs, lod, dst, Backend::Auto))?.map_err(core_err)?;
+                let (s, p) = guarded(py, || t.sample_profiled(&sampler, uvs, lod, dst, backend()))?.map_err(core_err)?;
                 (s, Some(p))
             } else {
-                (guarded(py, || t.sample(&sampler, uvs, lod, dst))?.map_err(core_err)?, None)
+                (guarded(py, || t.sample_with(&sampler, uvs, lod, dst, backend()))?.map_err(core_err)?, None)
             }
         };
         Ok((arr, stats_dict(py, &st.0, st.1.as_ref())?))
@@ -331,8 +359,8 @@ impl TextureCore {
         duv_dy: PyReadonlyArray2<'py, f32>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let n = duv_dx.shape()[0];
-        let a = as_pairs(duv_dx.as_slice().map_err(|_| PyValueError::new_err("duv_dx: must be C-contiguous"))?);
-        let b = as_pairs(duv_dy.as_slice().map_err(|_| PyValueError::new_err("duv_dy: must be C-contiguous"))?);
+        let a = as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?);
+        let b = as_pairs(duv_dy.as_slice().map_err(|_| arg_err("duv_dy: must be C-contiguous"))?);
         let t = self.inner.clone();
         let v = guarded(py, move || -> parvo_core::Result<Vec<f32>> {
             let mut o = vec![[0.0f32; 4]; a.len()];
@@ -346,8 +374,9 @@ impl TextureCore {
     /// Warp this texture through the projective map `map` (output pixel ->
     /// source pixel, row-major 3 x 3) into `out`, a C-contiguous (rows * cols, C)
     /// uint8, uint16 or float32 array (float32: encoded values times `scale`).
-    /// `cval` is linear. Returns the stats dict.
-    #[pyo3(signature = (map, rows, cols, side, filter, wrap_u, wrap_v, border, cval, derivatives, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0))]
+    /// `cval` is linear; `reflect` folds source points as numpy's `reflect`
+    /// border (parvo_core::warp::reflect_coords). Returns the stats dict.
+    #[pyo3(signature = (map, rows, cols, side, filter, wrap_u, wrap_v, border, cval, derivatives, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0, lod_bias=0.0, min_lod=f32::NEG_INFINITY, max_lod=f32::INFINITY, reflect=false))]
     #[allow(clippy::too_many_arguments)]
     fn warp_projective<'py>(
         &self,
@@ -368,10 +397,26 @@ impl TextureCore {
         max_aniso: u32,
         spp: u32,
         probe_density: f32,
+        lod_bias: f32,
+        min_lod: f32,
+        max_lod: f32,
+        reflect: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         use parvo_core::warp::{warp_projective, WarpParams};
-        let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams::default(), max_aniso, spp, probe_density)?;
-        let p = WarpParams { map, rows, cols, sampler, derivatives, side, cval, ewa_magnify_bilinear };
+        let lod = LodParams { lod_bias, min_lod, max_lod };
+        let sampler = sampler_from(filter, wrap_u, wrap_v, border, lod, max_aniso, spp, probe_density)?;
+        let p = WarpParams {
+            map,
+            rows,
+            cols,
+            sampler,
+            derivatives,
+            side,
+            cval,
+            ewa_magnify_bilinear,
+            reflect,
+            backend: backend(),
+        };
         let t = &self.inner;
         let st = with_output(py, &out, scale, |o| warp_projective(t, &p, o))?;
         stats_dict(py, &st, None)
@@ -379,8 +424,8 @@ impl TextureCore {
 
     /// Sample (N, 2) uv (with optional (N, 2) derivatives) and encode the result
     /// into `out`, (N, C) uint8, uint16 or float32, in one pass; non-finite uv get
-    /// the linear `cval`. Returns the stats dict.
-    #[pyo3(signature = (uv, duv_dx, duv_dy, filter, wrap_u, wrap_v, border, cval, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0))]
+    /// the linear `cval`; `reflect` as for `warp_projective`. Returns the stats dict.
+    #[pyo3(signature = (uv, duv_dx, duv_dy, filter, wrap_u, wrap_v, border, cval, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0, lod_bias=0.0, min_lod=f32::NEG_INFINITY, max_lod=f32::INFINITY, reflect=false))]
     #[allow(clippy::too_many_arguments)]
     fn remap_encoded<'py>(
         &self,
@@ -399,17 +444,23 @@ impl TextureCore {
         max_aniso: u32,
         spp: u32,
         probe_density: f32,
+        lod_bias: f32,
+        min_lod: f32,
+        max_lod: f32,
+        reflect: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams::default(), max_aniso, spp, probe_density)?;
-        let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
+        let lod = LodParams { lod_bias, min_lod, max_lod };
+        let sampler = sampler_from(filter, wrap_u, wrap_v, border, lod, max_aniso, spp, probe_density)?;
+        let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
         let d = match derivative_pairs(&duv_dx, &duv_dy)? {
             (Some(a), Some(b)) => Some((a, b)),
             (None, None) => None,
-            _ => return Err(PyValueError::new_err("duv_dx/duv_dy: give both or neither")),
+            _ => return Err(arg_err("duv_dx/duv_dy: give both or neither")),
         };
         let t = &self.inner;
         let st = with_output(py, &out, scale, |o| {
-            parvo_core::warp::remap_encoded(t, &sampler, uvs, d, cval, ewa_magnify_bilinear, o)
+            let opts = parvo_core::warp::RemapOptions { cval, ewa_magnify_bilinear, reflect, backend: backend() };
+            parvo_core::warp::remap_encoded(t, &sampler, uvs, d, &opts, o)
         })?;
         stats_dict(py, &st, None)
     }
@@ -424,12 +475,12 @@ impl TextureCore {
         max_lod: f32,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let n = duv_dx.shape()[0];
-        let a = as_pairs(duv_dx.as_slice().map_err(|_| PyValueError::new_err("duv_dx: must be C-contiguous"))?);
-        let b = as_pairs(duv_dy.as_slice().map_err(|_| PyValueError::new_err("duv_dy: must be C-contiguous"))?);
+        let a = as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?);
+        let b = as_pairs(duv_dy.as_slice().map_err(|_| arg_err("duv_dy: must be C-contiguous"))?);
         let arr = unsafe { PyArray1::<f32>::new(py, [n], false) };
         {
             let mut rw = arr.readwrite();
-            let dst = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
+            let dst = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
             let p = LodParams { lod_bias, min_lod, max_lod };
             let t = &self.inner;
             guarded(py, || t.lod(a, b, &p, dst))?.map_err(core_err)?;
@@ -448,13 +499,13 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
 fn u8_image<'a>(image: &'a PyReadonlyArray3<'_, u8>) -> PyResult<(&'a [u8], u32, u32, u32)> {
     let shape = image.shape();
     if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || shape[2] > 4 {
-        return Err(PyValueError::new_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
+        return Err(arg_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
     }
     // as_slice also takes a Fortran-ordered array, which would be read transposed.
     if !image.is_c_contiguous() {
-        return Err(PyValueError::new_err("image: must be C-contiguous"));
+        return Err(arg_err("image: must be C-contiguous"));
     }
-    let data = image.as_slice().map_err(|_| PyValueError::new_err("image: must be C-contiguous"))?;
+    let data = image.as_slice().map_err(|_| arg_err("image: must be C-contiguous"))?;
     Ok((data, shape[1] as u32, shape[0] as u32, shape[2] as u32))
 }
 
@@ -462,7 +513,7 @@ fn u8_image<'a>(image: &'a PyReadonlyArray3<'_, u8>) -> PyResult<(&'a [u8], u32,
 /// cols, C) uint8, sampled where the image lies (no texture is built on CPUs
 /// with AVX-512; elsewhere a level-0 texture). Returns the stats dict.
 #[pyfunction]
-#[pyo3(signature = (image, map, rows, cols, side, wrap_u, wrap_v, border, cval, srgb, out))]
+#[pyo3(signature = (image, map, rows, cols, side, wrap_u, wrap_v, border, cval, srgb, out, reflect=false))]
 #[allow(clippy::too_many_arguments)]
 fn warp_bilinear_u8<'py>(
     py: Python<'py>,
@@ -477,15 +528,27 @@ fn warp_bilinear_u8<'py>(
     cval: [f32; 4],
     srgb: bool,
     out: Bound<'py, PyArray2<u8>>,
+    reflect: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     use parvo_core::warp::WarpParams;
     let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
-    let p = WarpParams { map, rows, cols, sampler, derivatives: false, side, cval, ewa_magnify_bilinear: false };
+    let p = WarpParams {
+        map,
+        rows,
+        cols,
+        sampler,
+        derivatives: false,
+        side,
+        cval,
+        ewa_magnify_bilinear: false,
+        reflect,
+        backend: backend(),
+    };
     let (data, w, h, c) = u8_image(&image)?;
     let mut rw = out
         .try_readwrite()
-        .map_err(|_| PyValueError::new_err("out: must be writeable and must not share memory with an input"))?;
-    let o = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
+        .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
+    let o = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
     let st = guarded(py, || parvo_core::warp::warp_bilinear_u8(data, w, h, c, srgb, &p, o))?.map_err(core_err)?;
     stats_dict(py, &st, None)
 }
@@ -493,7 +556,7 @@ fn warp_bilinear_u8<'py>(
 /// A bilinear remap of an 8-bit (H, W, C) image sampled where it lies, at the
 /// normalised coordinates `uv` (N, 2), encoded into `out` (N, C).
 #[pyfunction]
-#[pyo3(signature = (image, uv, wrap_u, wrap_v, border, cval, srgb, out))]
+#[pyo3(signature = (image, uv, wrap_u, wrap_v, border, cval, srgb, out, reflect=false))]
 #[allow(clippy::too_many_arguments)]
 fn remap_bilinear_u8<'py>(
     py: Python<'py>,
@@ -505,18 +568,20 @@ fn remap_bilinear_u8<'py>(
     cval: [f32; 4],
     srgb: bool,
     out: Bound<'py, PyArray2<u8>>,
+    reflect: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
     let (data, w, h, c) = u8_image(&image)?;
     if uv.shape()[1] != 2 || !uv.is_c_contiguous() {
-        return Err(PyValueError::new_err(format!("uv: expected a C-contiguous (N, 2) array, got {:?}", uv.shape())));
+        return Err(arg_err(format!("uv: expected a C-contiguous (N, 2) array, got {:?}", uv.shape())));
     }
-    let uvs = as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?);
+    let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
     let mut rw = out
         .try_readwrite()
-        .map_err(|_| PyValueError::new_err("out: must be writeable and must not share memory with an input"))?;
-    let o = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
-    let st = guarded(py, || parvo_core::warp::remap_bilinear_u8(data, w, h, c, srgb, &sampler, uvs, cval, o))?
+        .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
+    let o = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
+    let opts = parvo_core::warp::RemapOptions { cval, ewa_magnify_bilinear: false, reflect, backend: backend() };
+    let st = guarded(py, || parvo_core::warp::remap_bilinear_u8(data, w, h, c, srgb, &sampler, uvs, &opts, o))?
         .map_err(core_err)?;
     stats_dict(py, &st, None)
 }
@@ -530,7 +595,7 @@ fn plane_scene<'py>(
     height: u32,
 ) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<f32>>, Bound<'py, PyArray2<bool>>)> {
     if width == 0 || height == 0 || width as u64 * height as u64 > 1 << 26 {
-        return Err(PyValueError::new_err(format!("width/height: {width}x{height}; need 1..=2^26 pixels in all")));
+        return Err(arg_err(format!("width/height: {width}x{height}; need 1..=2^26 pixels in all")));
     }
     let g = guarded(py, move || parvo_raster::plane_gbuffer(width, height, &parvo_raster::PlaneScene::default()))?;
     let (h, w) = (height as usize, width as usize);
@@ -546,7 +611,7 @@ fn plane_scene<'py>(
 #[pyfunction]
 fn procedural_texture<'py>(py: Python<'py>, size: u32) -> PyResult<Bound<'py, PyArray3<u8>>> {
     if !(1..=16384).contains(&size) {
-        return Err(PyValueError::new_err(format!("size: {size}; accepted 1..=16384")));
+        return Err(arg_err(format!("size: {size}; accepted 1..=16384")));
     }
     let v = guarded(py, move || parvo_raster::procedural_texture(size))?;
     PyArray1::from_vec(py, v).reshape([size as usize, size as usize, 3])
@@ -576,17 +641,18 @@ fn _bench_native(
         ..Sampler::new(filter.parse::<Filter>().map_err(core_err)?, Wrap::Repeat)
     };
     let (uv, dx, dy) = (
-        as_pairs(uv.as_slice().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?),
-        as_pairs(duv_dx.as_slice().map_err(|_| PyValueError::new_err("duv_dx: must be C-contiguous"))?),
-        as_pairs(duv_dy.as_slice().map_err(|_| PyValueError::new_err("duv_dy: must be C-contiguous"))?),
+        as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?),
+        as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?),
+        as_pairs(duv_dy.as_slice().map_err(|_| arg_err("duv_dy: must be C-contiguous"))?),
     );
     let t = texture.inner.clone();
+    let be = backend();
     let r = guarded(py, move || -> parvo_core::Result<f64> {
         let mut out = vec![0.0f32; uv.len() * t.channels() as usize];
         let mut times = Vec::with_capacity(repeats.max(1));
         for _ in 0..repeats.max(1) {
             let t0 = std::time::Instant::now();
-            t.sample(&sampler, uv, Lod::Derivatives { duv_dx: dx, duv_dy: dy }, &mut out)?;
+            t.sample_with(&sampler, uv, Lod::Derivatives { duv_dx: dx, duv_dy: dy }, &mut out, be)?;
             times.push(t0.elapsed().as_secs_f64());
         }
         times.sort_by(|a, b| a.total_cmp(b));
@@ -622,7 +688,7 @@ fn map_pair<'py>(map_x: &Bound<'py, PyAny>, map_y: &Bound<'py, PyAny>) -> PyResu
         MapPair::F64(a, b) => (a.shape().to_vec(), b.shape().to_vec()),
     };
     if sx != sy {
-        return Err(PyValueError::new_err(format!("map_x/map_y: shapes {sx:?} and {sy:?} must match")));
+        return Err(arg_err(format!("map_x/map_y: shapes {sx:?} and {sy:?} must match")));
     }
     Ok(pair)
 }
@@ -632,11 +698,11 @@ fn map_slices<'a, T: numpy::Element>(
     b: &'a PyReadonlyArray2<'_, T>,
 ) -> PyResult<(&'a [T], &'a [T], usize, usize)> {
     // as_slice also takes Fortran-ordered arrays, which would be read transposed.
-    let contig = |ok: bool, arg: &str| if ok { Ok(()) } else { Err(PyValueError::new_err(format!("{arg}: must be C-contiguous"))) };
+    let contig = |ok: bool, arg: &str| if ok { Ok(()) } else { Err(arg_err(format!("{arg}: must be C-contiguous"))) };
     contig(a.is_c_contiguous(), "map_x")?;
     contig(b.is_c_contiguous(), "map_y")?;
-    let x = a.as_slice().map_err(|_| PyValueError::new_err("map_x: must be C-contiguous"))?;
-    let y = b.as_slice().map_err(|_| PyValueError::new_err("map_y: must be C-contiguous"))?;
+    let x = a.as_slice().map_err(|_| arg_err("map_x: must be C-contiguous"))?;
+    let y = b.as_slice().map_err(|_| arg_err("map_y: must be C-contiguous"))?;
     Ok((x, y, a.shape()[0], a.shape()[1]))
 }
 
@@ -647,15 +713,31 @@ fn jacobian_of<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let (x, y, rows, cols) = map_slices(a, b)?;
     if rows == 0 || cols == 0 {
-        return Err(PyValueError::new_err(format!("map_x: zero-size map ({rows}, {cols})")));
+        return Err(arg_err(format!("map_x: zero-size map ({rows}, {cols})")));
     }
     let arr = unsafe { numpy::PyArray4::<T>::new(py, [rows, cols, 2, 2], false) };
     {
         let mut rw = arr.readwrite();
-        let out = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out: must be C-contiguous"))?;
+        let out = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
         guarded(py, || parvo_core::map_jacobian::map_jacobian(x, y, rows, cols, out))?.map_err(core_err)?;
     }
     Ok(arr.into_any())
+}
+
+/// The sRGB decode of `values` (IEC 61966-2-1, parvo_core::srgb), odd-extended
+/// to negative values (sign(c) decode(|c|)), as float32.
+#[pyfunction]
+fn srgb_decode<'py>(py: Python<'py>, values: numpy::PyReadonlyArrayDyn<'py, f32>) -> PyResult<Bound<'py, PyAny>> {
+    let a = values.as_array();
+    let r = a.mapv(|c| parvo_core::srgb::srgb_to_linear(c.abs()).copysign(c));
+    Ok(numpy::PyArray::from_owned_array(py, r).into_any())
+}
+
+/// The sRGB encode of linear `values`, clamped to [0, 1] (parvo_core::srgb), as float32.
+#[pyfunction]
+fn srgb_encode<'py>(py: Python<'py>, values: numpy::PyReadonlyArrayDyn<'py, f32>) -> PyResult<Bound<'py, PyAny>> {
+    let r = values.as_array().mapv(parvo_core::srgb::linear_to_srgb);
+    Ok(numpy::PyArray::from_owned_array(py, r).into_any())
 }
 
 /// Free the texel storage that dropped textures left for reuse
@@ -679,12 +761,46 @@ fn map_jacobian<'py>(py: Python<'py>, map_x: &Bound<'py, PyAny>, map_y: &Bound<'
 type RemapCoordsOut<'py> =
     (Bound<'py, PyArray2<f32>>, Option<Bound<'py, PyArray2<f32>>>, Option<Bound<'py, PyArray2<f32>>>, bool, Option<f64>);
 
+/// A user-supplied Jacobian, (rows, cols, 2, 2) float32 or float64.
+enum Jacobian<'py> {
+    F32(numpy::PyReadonlyArray4<'py, f32>),
+    F64(numpy::PyReadonlyArray4<'py, f64>),
+}
+
+fn jacobian_arg<'py>(j: &Bound<'py, PyAny>, rows: usize, cols: usize) -> PyResult<Jacobian<'py>> {
+    let jac = if let Ok(a) = j.extract::<numpy::PyReadonlyArray4<f32>>() {
+        Jacobian::F32(a)
+    } else if let Ok(a) = j.extract::<numpy::PyReadonlyArray4<f64>>() {
+        Jacobian::F64(a)
+    } else {
+        return Err(pyo3::exceptions::PyTypeError::new_err(
+            "jacobian: expected a 4-D float32 or float64 ndarray of shape (rows, cols, 2, 2)",
+        ));
+    };
+    let (shape, contig) = match &jac {
+        Jacobian::F32(a) => (a.shape().to_vec(), a.is_c_contiguous()),
+        Jacobian::F64(a) => (a.shape().to_vec(), a.is_c_contiguous()),
+    };
+    if shape != [rows, cols, 2, 2] {
+        return Err(core_err(parvo_core::Error::InvalidArgument {
+            arg: "jacobian",
+            message: format!("expected shape ({rows}, {cols}, 2, 2), got {shape:?}"),
+        }));
+    }
+    if !contig {
+        return Err(arg_err("jacobian: must be C-contiguous"));
+    }
+    Ok(jac)
+}
+
 /// `parvo.remap`'s coordinates for a `width` x `height` image in one pass: (uv,
 /// duv_dx, duv_dy, any_invalid, rho_max), uv and the derivatives (N, 2) float32
 /// (the derivatives and rho_max None without `derivatives`); pixels with
-/// non-finite uv get uv NaN and zero derivatives.
+/// non-finite uv get uv NaN and zero derivatives. The derivatives come from
+/// `jacobian` ((rows, cols, 2, 2) float32 or float64, as `map_jacobian`
+/// returns it) where given, else from the maps.
 #[pyfunction]
-#[pyo3(signature = (map_x, map_y, width, height, derivatives))]
+#[pyo3(signature = (map_x, map_y, width, height, derivatives, jacobian=None))]
 fn remap_coords<'py>(
     py: Python<'py>,
     map_x: &Bound<'py, PyAny>,
@@ -692,6 +808,7 @@ fn remap_coords<'py>(
     width: u32,
     height: u32,
     derivatives: bool,
+    jacobian: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<RemapCoordsOut<'py>> {
     fn run<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
         py: Python<'py>,
@@ -700,27 +817,40 @@ fn remap_coords<'py>(
         width: u32,
         height: u32,
         derivatives: bool,
+        jacobian: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<RemapCoordsOut<'py>> {
         let (x, y, rows, cols) = map_slices(a, b)?;
+        let jac = jacobian.map(|j| jacobian_arg(j, rows, cols)).transpose()?;
         let n = rows * cols;
         let new = || unsafe { PyArray2::<f32>::new(py, [n, 2], false) };
         let uv = new();
         let d = if derivatives { Some((new(), new())) } else { None };
         let res = {
             let mut ruv = uv.readwrite();
-            let puv = ruv.as_slice_mut().map_err(|_| PyValueError::new_err("uv: must be C-contiguous"))?;
+            let puv = ruv.as_slice_mut().map_err(|_| arg_err("uv: must be C-contiguous"))?;
             let puv = puv.as_chunks_mut::<2>().0;
             let mut rd = d.as_ref().map(|(p, q)| (p.readwrite(), q.readwrite()));
             let pd = match rd.as_mut() {
                 Some((p, q)) => {
-                    let p = p.as_slice_mut().map_err(|_| PyValueError::new_err("dx: must be C-contiguous"))?;
-                    let q = q.as_slice_mut().map_err(|_| PyValueError::new_err("dy: must be C-contiguous"))?;
+                    let p = p.as_slice_mut().map_err(|_| arg_err("dx: must be C-contiguous"))?;
+                    let q = q.as_slice_mut().map_err(|_| arg_err("dy: must be C-contiguous"))?;
                     Some((p.as_chunks_mut::<2>().0, q.as_chunks_mut::<2>().0))
                 }
                 None => None,
             };
-            guarded(py, || parvo_core::map_jacobian::remap_coords(x, y, rows, cols, width, height, puv, pd))?
-                .map_err(core_err)?
+            use parvo_core::map_jacobian::{remap_coords, remap_coords_jacobian as with_jac};
+            let r = match (pd, &jac) {
+                (Some((p, q)), Some(Jacobian::F32(j))) => {
+                    let j = j.as_slice().map_err(|_| arg_err("jacobian: must be C-contiguous"))?;
+                    guarded(py, || with_jac(x, y, j, rows, cols, width, height, puv, p, q))?
+                }
+                (Some((p, q)), Some(Jacobian::F64(j))) => {
+                    let j = j.as_slice().map_err(|_| arg_err("jacobian: must be C-contiguous"))?;
+                    guarded(py, || with_jac(x, y, j, rows, cols, width, height, puv, p, q))?
+                }
+                (pd, _) => guarded(py, || remap_coords(x, y, rows, cols, width, height, puv, pd))?,
+            };
+            r.map_err(core_err)?
         };
         let (dx, dy) = match d {
             Some((p, q)) => (Some(p), Some(q)),
@@ -729,8 +859,8 @@ fn remap_coords<'py>(
         Ok((uv, dx, dy, res.any_invalid, res.rho_max))
     }
     match map_pair(map_x, map_y)? {
-        MapPair::F32(a, b) => run(py, &a, &b, width, height, derivatives),
-        MapPair::F64(a, b) => run(py, &a, &b, width, height, derivatives),
+        MapPair::F32(a, b) => run(py, &a, &b, width, height, derivatives, jacobian),
+        MapPair::F64(a, b) => run(py, &a, &b, width, height, derivatives, jacobian),
     }
 }
 
@@ -746,6 +876,21 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(remap_coords, m)?)?;
     m.add_function(wrap_pyfunction!(procedural_texture, m)?)?;
     m.add_function(wrap_pyfunction!(_bench_native, m)?)?;
+    m.add_function(wrap_pyfunction!(_backend, m)?)?;
+    m.add_function(wrap_pyfunction!(srgb_decode, m)?)?;
+    m.add_function(wrap_pyfunction!(srgb_encode, m)?)?;
+    errors::register(m)?;
+    // The limits Python checks arguments against (the core's, not copies of them).
+    m.add("MAX_ANISO", parvo_core::MAX_ANISO)?;
+    m.add("MAX_SPP", parvo_core::MAX_SPP)?;
+    m.add("PROBE_DENSITY_RANGE", parvo_core::PROBE_DENSITY_RANGE)?;
+    m.add("MAX_PROBES", parvo_core::MAX_PROBES)?;
+    m.add("MAX_EWA_TEXELS_PER_LEVEL", parvo_core::MAX_EWA_TEXELS_PER_LEVEL)?;
+    m.add("DEFAULT_MAX_TEXELS", parvo_core::Limits::default().max_texels)?;
+    m.add("MAX_OUTPUT_PIXELS", parvo_core::warp::MAX_OUTPUT_PIXELS)?;
+    m.add("RASTER_MAX_SIDE", parvo_raster::raster::MAX_SIDE)?;
+    m.add("RASTER_MAX_PIXELS", parvo_raster::raster::MAX_PIXELS)?;
+    m.add("RASTER_MAX_SPP", parvo_raster::shade::MAX_SPP)?;
     m.add("FILTERS", pyo3::types::PyTuple::new(m.py(), Filter::names())?)?;
     m.add("WRAPS", pyo3::types::PyTuple::new(m.py(), Wrap::names())?)?;
     m.add("MIP_FILTERS", pyo3::types::PyTuple::new(m.py(), PyramidFilter::ALL.iter().map(|p| p.name()))?)?;
