@@ -7,6 +7,13 @@ Quick start::
     px = t.sample(uv, duv_dx, duv_dy, filter="trilinear")
 
 See ``parvo.FILTERS`` and ``parvo.WRAPS`` for the accepted names.
+
+Errors: bad arguments and files raise a subclass of ``parvo.ParvoError``,
+made from the Rust error kinds, each also the builtin an ``except`` clause
+would name: ``InvalidArgumentError``, ``UnknownNameError``, ``TooLargeError``
+and ``SceneError`` are ValueErrors, ``FileError`` an OSError and
+``MissingFileError`` a FileNotFoundError. (Some argument checks in Python
+still raise the plain ValueError / TypeError.)
 """
 
 from typing import Optional
@@ -15,6 +22,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _parvo, scenes
+from ._parvo import (FileError, InvalidArgumentError, MissingFileError, ParvoError, SceneError, TooLargeError,
+                     UnknownNameError)
 from ._texture import FILTERS, MIP_FILTERS, WRAPS, Texture
 from .raster import (CULL_MODES, DERIVATIVES, RENDER_MODES, SCENES, Camera, GBuffer, Scene, Surface, default_texture,
                      rasterize, render, to_srgb8)
@@ -81,3 +90,5 @@ __all__ += ["Camera", "GBuffer", "Scene", "Surface", "rasterize", "render", "to_
             "RENDER_MODES", "DERIVATIVES", "CULL_MODES", "SCENES"]
 __all__ += ["load_scene", "SceneFile", "SCENE_FILE_FORMATS"]
 __all__ += ["warp", "remap", "warp_perspective", "warp_affine"]
+__all__ += ["ParvoError", "InvalidArgumentError", "UnknownNameError", "TooLargeError", "FileError",
+            "MissingFileError", "SceneError"]

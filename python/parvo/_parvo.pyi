@@ -10,6 +10,24 @@ import numpy.typing as npt
 
 FILTERS: Tuple[str, ...]
 WRAPS: Tuple[str, ...]
+MAX_ANISO: int
+MAX_SPP: int
+PROBE_DENSITY_RANGE: Tuple[float, float]
+MAX_PROBES: int
+MAX_EWA_TEXELS_PER_LEVEL: int
+DEFAULT_MAX_TEXELS: int
+MAX_OUTPUT_PIXELS: int
+RASTER_MAX_SIDE: int
+RASTER_MAX_PIXELS: int
+RASTER_MAX_SPP: int
+
+class ParvoError(Exception): ...
+class InvalidArgumentError(ParvoError, ValueError): ...
+class UnknownNameError(ParvoError, ValueError): ...
+class TooLargeError(ParvoError, ValueError): ...
+class FileError(ParvoError, OSError): ...
+class MissingFileError(FileError, FileNotFoundError): ...
+class SceneError(ParvoError, ValueError): ...
 MIP_FILTERS: Tuple[str, ...]
 __version__: str
 
@@ -87,6 +105,10 @@ class TextureCore:
         max_aniso: int = 16,
         spp: int = 16,
         probe_density: float = 1.0,
+        lod_bias: float = 0.0,
+        min_lod: float = ...,
+        max_lod: float = ...,
+        reflect: bool = False,
     ) -> Dict[str, float]: ...
     def remap_encoded(
         self,
@@ -104,6 +126,10 @@ class TextureCore:
         max_aniso: int = 16,
         spp: int = 16,
         probe_density: float = 1.0,
+        lod_bias: float = 0.0,
+        min_lod: float = ...,
+        max_lod: float = ...,
+        reflect: bool = False,
     ) -> Dict[str, float]: ...
     def lod(
         self,
@@ -132,6 +158,7 @@ def warp_bilinear_u8(
     cval: Tuple[float, float, float, float],
     srgb: bool,
     out: npt.NDArray[np.uint8],
+    reflect: bool = False,
 ) -> Dict[str, float]: ...
 def remap_bilinear_u8(
     image: npt.NDArray[np.uint8],
@@ -142,6 +169,7 @@ def remap_bilinear_u8(
     cval: Tuple[float, float, float, float],
     srgb: bool,
     out: npt.NDArray[np.uint8],
+    reflect: bool = False,
 ) -> Dict[str, float]: ...
 def map_jacobian(map_x: npt.NDArray[np.floating[Any]], map_y: npt.NDArray[np.floating[Any]]) -> npt.NDArray[Any]: ...
 def remap_coords(
@@ -150,6 +178,7 @@ def remap_coords(
     width: int,
     height: int,
     derivatives: bool,
+    jacobian: Optional[npt.NDArray[np.floating[Any]]] = None,
 ) -> Tuple[
     npt.NDArray[np.float32],
     Optional[npt.NDArray[np.float32]],
@@ -157,6 +186,9 @@ def remap_coords(
     bool,
     Optional[float],
 ]: ...
+def _backend() -> str: ...
+def srgb_decode(values: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
+def srgb_encode(values: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]: ...
 def _bench_native(
     texture: TextureCore,
     uv: npt.NDArray[np.float32],

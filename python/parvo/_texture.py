@@ -9,17 +9,19 @@ from typing import Any, Dict, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from . import _parvo
+from ._parvo import InvalidArgumentError, UnknownNameError
 
+# Names and limits come from the extension module (the Rust core's own).
 FILTERS: Tuple[str, ...] = tuple(_parvo.FILTERS)
 WRAPS: Tuple[str, ...] = tuple(_parvo.WRAPS)
 MIP_FILTERS: Tuple[str, ...] = tuple(_parvo.MIP_FILTERS)
 
-DEFAULT_MAX_TEXELS = 1 << 28
+DEFAULT_MAX_TEXELS: int = int(_parvo.DEFAULT_MAX_TEXELS)
 
 #: Accepted ranges of the footprint filters' parameters (inclusive).
-MAX_ANISO_RANGE: Tuple[int, int] = (1, 64)
-SPP_RANGE: Tuple[int, int] = (1, 4096)
-PROBE_DENSITY_RANGE: Tuple[float, float] = (1.0, 4.0)
+MAX_ANISO_RANGE: Tuple[int, int] = (1, int(_parvo.MAX_ANISO))
+SPP_RANGE: Tuple[int, int] = (1, int(_parvo.MAX_SPP))
+PROBE_DENSITY_RANGE: Tuple[float, float] = (float(_parvo.PROBE_DENSITY_RANGE[0]), float(_parvo.PROBE_DENSITY_RANGE[1]))
 
 _DTYPES = {np.dtype(np.uint8): "from_u8", np.dtype(np.uint16): "from_u16", np.dtype(np.float32): "from_f32"}
 
@@ -30,7 +32,7 @@ def _check_name(kind: str, name: Any, accepted: Tuple[str, ...]) -> str:
     if not isinstance(name, str):
         raise TypeError(f"{kind}: expected a string, one of {', '.join(accepted)}; got {type(name).__name__}")
     if name not in accepted:
-        raise ValueError(f"{kind}: unknown name {name!r}; accepted: {', '.join(accepted)}")
+        raise UnknownNameError(f"{kind}: unknown name {name!r}; accepted: {', '.join(accepted)}")
     return name
 
 
@@ -61,8 +63,30 @@ def _int_in(name: str, value: Any, lo: int, hi: int) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name}: expected an integer in {lo}..{hi}, got {type(value).__name__}")
     if not lo <= int(value) <= hi:
-        raise ValueError(f"{name}: {value} out of range; accepted {lo}..{hi}")
+        raise InvalidArgumentError(f"{name}: {value} out of range; accepted {lo}..{hi}")
     return int(value)
+
+
+class _SamplerParams:
+    """The sampler parameters of Texture.sample and the warps, checked: lod_bias, the LOD clamp
+    (min_lod, max_lod; None is unbounded), max_aniso, spp, probe_density."""
+
+    __slots__ = ("lod_bias", "min_lod", "max_lod", "max_aniso", "spp", "probe_density")
+
+    def __init__(self, lod_bias: Any = 0.0, min_lod: Any = None, max_lod: Any = None, max_aniso: Any = 16,
+                 spp: Any = 16, probe_density: Any = 1.0) -> None:
+        self.lod_bias = _finite("lod_bias", lod_bias)
+        self.min_lod = -math.inf if min_lod is None else _finite("min_lod", min_lod, allow_inf=True)
+        self.max_lod = math.inf if max_lod is None else _finite("max_lod", max_lod, allow_inf=True)
+        if self.min_lod > self.max_lod:
+            raise InvalidArgumentError(f"min_lod ({self.min_lod}) must not be above max_lod ({self.max_lod})")
+        self.max_aniso = _int_in("max_aniso", max_aniso, *MAX_ANISO_RANGE)
+        self.spp = _int_in("spp", spp, *SPP_RANGE)
+        pd = _finite("probe_density", probe_density)
+        if not PROBE_DENSITY_RANGE[0] <= pd <= PROBE_DENSITY_RANGE[1]:
+            raise InvalidArgumentError(f"probe_density: {pd} out of range; accepted "
+                                       f"{PROBE_DENSITY_RANGE[0]}..{PROBE_DENSITY_RANGE[1]}")
+        self.probe_density = pd
 
 
 def _coords(name: str, a: Any) -> np.ndarray:
@@ -194,9 +218,11 @@ class Texture:
 
         Raises
         ------
-        OSError
-            The file is missing, truncated, corrupt, or above ``max_texels``;
-            the message names the file.
+        parvo.FileError
+            (an OSError) The file is truncated, corrupt, or above
+            ``max_texels``; the message names the file.
+        parvo.MissingFileError
+            (a FileError and a FileNotFoundError) The file does not exist.
         """
         _check_name("mip_filter", mip_filter, MIP_FILTERS)
         if srgb is not None and not isinstance(srgb, (bool, np.bool_)):
@@ -401,17 +427,7 @@ class Texture:
             lvl = _finite("level", level)
             if lvl < 0:
                 raise ValueError(f"level: must be >= 0, got {lvl}")
-        bias = _finite("lod_bias", lod_bias)
-        lo = -math.inf if min_lod is None else _finite("min_lod", min_lod, allow_inf=True)
-        hi = math.inf if max_lod is None else _finite("max_lod", max_lod, allow_inf=True)
-        if lo > hi:
-            raise ValueError(f"min_lod ({lo}) must not be above max_lod ({hi})")
-        ma = _int_in("max_aniso", max_aniso, *MAX_ANISO_RANGE)
-        ns = _int_in("spp", spp, *SPP_RANGE)
-        pd = _finite("probe_density", probe_density)
-        if not PROBE_DENSITY_RANGE[0] <= pd <= PROBE_DENSITY_RANGE[1]:
-            raise ValueError(f"probe_density: {pd} out of range; accepted "
-                             f"{PROBE_DENSITY_RANGE[0]}..{PROBE_DENSITY_RANGE[1]}")
+        sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
         c = self.channels
         out2 = None
         if out is not None:
@@ -420,8 +436,9 @@ class Texture:
             if out.shape != tuple(lead) + (c,):
                 raise ValueError(f"out: shape {out.shape}, need {tuple(lead) + (c,)}")
             out2 = out.reshape(-1, c)
-        res, st = self._core.sample(uvs, dx, dy, filter, wu, wv, _border(border, c), bias, lo, hi, lvl,
-                                    max_aniso=ma, spp=ns, probe_density=pd, profile=bool(stats), out=out2)
+        res, st = self._core.sample(uvs, dx, dy, filter, wu, wv, _border(border, c), sp.lod_bias, sp.min_lod,
+                                    sp.max_lod, lvl, max_aniso=sp.max_aniso, spp=sp.spp,
+                                    probe_density=sp.probe_density, profile=bool(stats), out=out2)
         result = out if out is not None else res.reshape(tuple(lead) + (c,))
         if stats:
             return result, dict(st)

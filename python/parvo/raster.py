@@ -40,7 +40,11 @@ CULL_MODES: Tuple[str, ...] = tuple(_parvo.CULL_MODES)
 SCENES: Tuple[str, ...] = tuple(_parvo.SCENES)
 """Names of the built-in scenes."""
 
-MAX_SPP = 1 << 16
+# The renderer's limits, from the extension (crates/parvo-raster: raster::MAX_SIDE,
+# raster::MAX_PIXELS, shade::MAX_SPP).
+MAX_SPP: int = int(_parvo.RASTER_MAX_SPP)
+_MAX_SIDE: int = int(_parvo.RASTER_MAX_SIDE)
+_MAX_PIXELS: int = int(_parvo.RASTER_MAX_PIXELS)
 
 Vec3 = Tuple[float, float, float]
 
@@ -66,10 +70,10 @@ def _int(name: str, v: Any, lo: int, hi: int) -> int:
 
 
 def _size(width: Any, height: Any) -> Tuple[int, int]:
-    w = _int("width", width, 1, 1 << 20)
-    h = _int("height", height, 1, 1 << 20)
-    if w * h > 1 << 26:
-        raise ValueError(f"width/height: {w}x{h} is above the limit of 2**26 pixels")
+    w = _int("width", width, 1, _MAX_SIDE)
+    h = _int("height", height, 1, _MAX_SIDE)
+    if w * h > _MAX_PIXELS:
+        raise ValueError(f"width/height: {w}x{h} is above the limit of 2**{_MAX_PIXELS.bit_length() - 1} pixels")
     return w, h
 
 

@@ -16,12 +16,19 @@ Conventions (all three functions):
   "Conventions"), and the Jacobian d(x, y)/d(col, row) becomes the sampler's
   derivatives duv_dx = (dx/dcol / W, dy/dcol / H), duv_dy = (dx/drow / W,
   dy/drow / H).
-* ``border`` takes numpy / scikit-image names, mapped onto parvo's wrap modes
-  (vocabulary.md): ``constant`` = ``clamp-to-border`` with ``cval``, ``edge``
-  = ``clamp-to-edge``, ``wrap`` = ``repeat``, ``reflect`` =
-  ``mirrored-repeat`` (edge texels repeated, ``cba|abc|cba``: cv2's
-  ``BORDER_REFLECT``, which numpy and scikit-image call ``symmetric``); any
-  name of ``parvo.WRAPS`` is accepted as well.
+* ``border`` takes numpy / scikit-image names (``numpy.pad``'s modes),
+  mapped onto parvo's wrap modes (vocabulary.md): ``constant`` =
+  ``clamp-to-border`` with ``cval``, ``edge`` = ``clamp-to-edge``, ``wrap`` =
+  ``repeat``, ``symmetric`` = ``mirrored-repeat`` (the edge pixel repeated,
+  ``cba|abc|cba``: cv2's ``BORDER_REFLECT``), and ``reflect`` as numpy's
+  (the edge pixel not repeated, ``dcb|abcd|cba``: cv2's
+  ``BORDER_REFLECT_101``): source points are reflected about the first and
+  last pixel centres before sampling (exact for the point filters; a
+  footprint that reaches beyond the edge reads ``mirrored-repeat`` there).
+  Any name of ``parvo.WRAPS`` is accepted as well.
+* The sampler's parameters of ``parvo.Texture.sample`` (``max_aniso``,
+  ``probe_density``, ``spp``, ``lod_bias``, ``min_lod``, ``max_lod``) are
+  accepted by all three, with the same ranges and defaults.
 * The default filter is ``"aniso"`` (``DEFAULT_FILTER``; ``"trilinear"``
   in a build without it). The issue that specified these functions asked for
   ``"ewa"``; on bench/warp.py's facade (4000x3000 -> 2000x1500, up to 30
@@ -34,7 +41,6 @@ Conventions (all three functions):
 from __future__ import annotations
 
 import functools
-import inspect
 import math
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -42,7 +48,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _parvo
-from ._texture import DEFAULT_MAX_TEXELS, FILTERS, WRAPS, Texture
+from ._parvo import InvalidArgumentError, TooLargeError, UnknownNameError
+from ._texture import FILTERS, WRAPS, Texture, _SamplerParams
 
 __all__ = ["remap", "warp_perspective", "warp_affine", "map_jacobian", "BORDERS", "DEFAULT_FILTER",
            "MAX_OUTPUT_PIXELS"]
@@ -64,13 +71,15 @@ def _pick_default_filter() -> str:
 DEFAULT_FILTER: str = _pick_default_filter()
 
 #: The numpy / scikit-image border names accepted by ``border``.
-BORDERS: Tuple[str, ...] = ("constant", "edge", "wrap", "reflect")
+BORDERS: Tuple[str, ...] = ("constant", "edge", "wrap", "symmetric", "reflect")
 
-_BORDER_TO_WRAP: Dict[str, str] = {"constant": "clamp-to-border", "edge": "clamp-to-edge", "wrap": "repeat",
-                                   "reflect": "mirrored-repeat"}
+# Border name -> (the sampler's wrap mode, whether source points are reflected first).
+_BORDER_TO_WRAP: Dict[str, Tuple[str, bool]] = {
+    "constant": ("clamp-to-border", False), "edge": ("clamp-to-edge", False), "wrap": ("repeat", False),
+    "symmetric": ("mirrored-repeat", False), "reflect": ("mirrored-repeat", True)}
 
-#: Largest output, in pixels (rows x cols), the warp functions accept.
-MAX_OUTPUT_PIXELS: int = DEFAULT_MAX_TEXELS
+#: Largest output, in pixels (rows x cols), the warp functions accept (the core's limit).
+MAX_OUTPUT_PIXELS: int = int(_parvo.MAX_OUTPUT_PIXELS)
 
 # Filters that read no footprint: they need no derivatives (and no mip levels).
 _POINT_FILTERS = frozenset({"nearest", "bilinear", "bicubic", "bspline", "mitchell"})
@@ -78,29 +87,6 @@ _POINT_FILTERS = frozenset({"nearest", "bilinear", "bicubic", "bspline", "mitche
 _ACCEPTED_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float32), np.dtype(np.float64))
 _SCALE = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0, np.dtype(np.float32): 1.0,
           np.dtype(np.float64): 1.0}
-
-# A discontinuity in a map: a step longer than JUMP_RATIO times the other side's step plus JUMP_PIXELS.
-_JUMP_RATIO = 4.0
-_JUMP_PIXELS = 1.0
-
-
-def _texture_takes_mipmaps() -> bool:
-    try:
-        return "mipmaps" in inspect.signature(Texture.__init__).parameters
-    except (TypeError, ValueError):  # pragma: no cover - signature always available for a Python class
-        return False
-
-
-# When parvo.Texture grows a ``mipmaps`` flag, textures whose footprints are all
-# at most one texel are built without a pyramid.
-_HAS_MIPMAPS_FLAG = _texture_takes_mipmaps()
-
-# The Rust entry points (crates/parvo-core/src/warp.rs): per-pixel coordinates,
-# Jacobians, sampling and encoding in one parallel pass. The numpy path below is
-# kept as the reference they are tested against (tests set _USE_NATIVE = False).
-_HAS_NATIVE = hasattr(_parvo.TextureCore, "warp_projective") and hasattr(_parvo.TextureCore, "remap_encoded")
-_USE_NATIVE = True
-
 
 # ----------------------------------------------------------------------------------------------
 # Argument checking
@@ -110,19 +96,20 @@ def _check_filter(filter: Any) -> str:
     if not isinstance(filter, str):
         raise TypeError(f"filter: expected a string, one of {', '.join(FILTERS)}; got {type(filter).__name__}")
     if filter not in FILTERS:
-        raise ValueError(f"filter: unknown name {filter!r}; accepted: {', '.join(FILTERS)}")
+        raise UnknownNameError(f"filter: unknown name {filter!r}; accepted: {', '.join(FILTERS)}")
     return filter
 
 
-def _check_border(border: Any) -> str:
+def _check_border(border: Any) -> Tuple[str, bool]:
+    """(wrap mode, reflect the source points first) of a ``border`` name."""
     names = BORDERS + WRAPS
     if not isinstance(border, str):
         raise TypeError(f"border: expected a string, one of {', '.join(names)}; got {type(border).__name__}")
     if border in _BORDER_TO_WRAP:
         return _BORDER_TO_WRAP[border]
     if border in WRAPS:
-        return border
-    raise ValueError(f"border: unknown name {border!r}; accepted: {', '.join(names)}")
+        return border, False
+    raise UnknownNameError(f"border: unknown name {border!r}; accepted: {', '.join(names)}")
 
 
 class _Source:
@@ -173,15 +160,14 @@ class _Source:
         if self.texture is not None:
             return [self.texture]
         assert self.array is not None
-        kw: Dict[str, Any] = {"mipmaps": mipmaps} if _HAS_MIPMAPS_FLAG else {}
         out = []
         arr = self.array
         for a, b in self.groups():
             part = arr if (arr.ndim == 2 or (a == 0 and b == arr.shape[2])) else arr[:, :, a:b]
             try:
-                out.append(Texture(part, srgb=self.group_srgb(a), **kw))
-            except ValueError as e:
-                raise ValueError(f"image: {e}") from None
+                out.append(Texture(part, srgb=self.group_srgb(a), mipmaps=mipmaps))
+            except ValueError as e:  # the same class (TooLargeError, ...), the argument named
+                raise type(e)(f"image: {e}") from None
         return out
 
 
@@ -240,10 +226,10 @@ def _output_shape(output_shape: Any, src: _Source) -> Tuple[int, int]:
 
 def _check_size(name: str, rows: int, cols: int) -> None:
     if rows <= 0 or cols <= 0:
-        raise ValueError(f"{name}: output of {rows} x {cols} pixels; need at least 1 x 1")
+        raise InvalidArgumentError(f"{name}: output of {rows} x {cols} pixels; need at least 1 x 1")
     if rows * cols > MAX_OUTPUT_PIXELS:
-        raise ValueError(f"{name}: output of {rows} x {cols} = {rows * cols} pixels is above the limit of "
-                         f"{MAX_OUTPUT_PIXELS}")
+        raise TooLargeError(f"{name}: output of {rows} x {cols} = {rows * cols} pixels is above the limit of "
+                            f"{MAX_OUTPUT_PIXELS}")
 
 
 def _check_out(out: Any, rows: int, cols: int, src: _Source) -> Optional[AnyArray]:
@@ -261,22 +247,6 @@ def _check_out(out: Any, rows: int, cols: int, src: _Source) -> Optional[AnyArra
     if not out.flags.writeable:
         raise ValueError("out: must be writeable")
     return out
-
-
-def _srgb_decode(c: AnyArray) -> AnyArray:
-    a = np.abs(c)
-    return np.asarray(np.copysign(np.where(a <= 0.04045, a / 12.92, ((a + 0.055) / 1.055) ** 2.4), c))
-
-
-def _srgb_encode(x: AnyArray) -> AnyArray:
-    a = np.abs(x)
-    one = np.asarray(1.0 / 2.4, dtype=x.dtype)
-    hi = np.power(a, one)
-    hi *= np.asarray(1.055, dtype=x.dtype)
-    hi -= np.asarray(0.055, dtype=x.dtype)
-    return np.asarray(np.copysign(np.where(a <= 0.0031308, a * np.asarray(12.92, dtype=x.dtype), hi), x))
-
-
 def _cval(cval: Any, src: _Source) -> npt.NDArray[np.float64]:
     """cval (input units, one value or one per channel) -> linear values per channel."""
     try:
@@ -293,7 +263,7 @@ def _cval(cval: Any, src: _Source) -> npt.NDArray[np.float64]:
     lin = v / src.scale
     if src.srgb:
         k = src.colour
-        lin[:k] = _srgb_decode(lin[:k])
+        lin[:k] = _parvo.srgb_decode(lin[:k].astype(np.float32))
     return lin
 
 
@@ -348,85 +318,27 @@ def _maps(map_x: Any, map_y: Any) -> Tuple[AnyArray, AnyArray]:
 
 
 # ----------------------------------------------------------------------------------------------
-# Coordinates and Jacobians
+# Coordinates and Jacobians (in Rust: crates/parvo-core/src/map_jacobian.rs)
 # ----------------------------------------------------------------------------------------------
 
-# The Jacobian from the maps and remap's coordinate pass in Rust
-# (crates/parvo-core/src/map_jacobian.rs, computed in f64); the numpy code below is
-# the reference they are tested against (tests set _USE_NATIVE_JACOBIAN = False).
-_HAS_NATIVE_JACOBIAN = hasattr(_parvo, "map_jacobian") and hasattr(_parvo, "remap_coords")
-_USE_NATIVE_JACOBIAN = True
-_NATIVE_MAP_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
-
-
-def _native_maps(mx: AnyArray, my: AnyArray) -> Optional[Tuple[AnyArray, AnyArray]]:
-    """The maps as one C-contiguous float32 or float64 pair (the dtype numpy's path computes
-    in: no copy where they already are), or None where the native path does not apply."""
-    if not (_HAS_NATIVE and _USE_NATIVE and _HAS_NATIVE_JACOBIAN and _USE_NATIVE_JACOBIAN):
-        return None
+def _map_pair(mx: AnyArray, my: AnyArray) -> Tuple[AnyArray, AnyArray]:
+    """The maps as one C-contiguous float32 or float64 pair, as the extension takes them (no copy
+    where they already are): float32 where both are float32 or narrower, float64 otherwise;
+    integer maps become float64 (exact), float128 / longdouble maps float64 (see remap)."""
     dt = np.result_type(mx.dtype, my.dtype, np.float32)
-    if dt not in _NATIVE_MAP_DTYPES:  # float128: numpy's path keeps its precision
-        return None
+    if dt != np.float32:
+        dt = np.dtype(np.float64)
     return np.ascontiguousarray(mx, dtype=dt), np.ascontiguousarray(my, dtype=dt)
 
 
-def _axis_derivative(mx: AnyArray, my: AnyArray, axis: int) -> Tuple[AnyArray, AnyArray]:
-    """d(map_x)/d(axis), d(map_y)/d(axis): central differences, second-order one-sided
-    differences at the edges, next to non-finite values and across discontinuities."""
-    dt = np.result_type(mx.dtype, my.dtype, np.float32)
-    n = mx.shape[axis]
-    a = np.moveaxis(mx.astype(dt, copy=False), axis, 0)
-    b = np.moveaxis(my.astype(dt, copy=False), axis, 0)
-    # Steps padded with NaN: p[k + 2] = m[k + 1] - m[k]; for pixel i the steps bb, b, f, ff
-    # (m[i-1] - m[i-2], m[i] - m[i-1], m[i+1] - m[i], m[i+2] - m[i+1]) are p[i .. i+3].
-    px = np.full((n + 3,) + a.shape[1:], np.nan, dt)
-    py = np.full((n + 3,) + a.shape[1:], np.nan, dt)
-    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: NaN, a step that is no step
-        np.subtract(a[1:], a[:-1], out=px[2:n + 1])
-        np.subtract(b[1:], b[:-1], out=py[2:n + 1])
-    bx, fx, by, fy = px[1:n + 1], px[2:n + 2], py[1:n + 1], py[2:n + 2]
-    with np.errstate(invalid="ignore", over="ignore"):
-        cx = fx + bx
-        cx *= dt.type(0.5)
-        cy = fy + by
-        cy *= dt.type(0.5)
-        # Smooth where the two steps differ by at most RATIO - 1 times the shorter one plus
-        # JUMP_PIXELS (L1 norms; NaN compares False, so edges and holes are not smooth; the
-        # bound is kept finite, so that two infinite steps are not smooth either).
-        nb = np.abs(bx)
-        nb += np.abs(by)
-        nf = np.abs(fx)
-        nf += np.abs(fy)
-        np.minimum(nb, nf, out=nb)
-        nb *= dt.type(_JUMP_RATIO - 1.0)
-        nb += dt.type(_JUMP_PIXELS)
-        np.minimum(nb, np.finfo(dt).max, out=nb)
-        jump = np.abs(fx - bx)
-        jump += np.abs(fy - by)
-        rough = np.flatnonzero(~(jump <= nb))
-    if rough.size:
-        # One-sided differences on the few pixels that need them.
-        def steps(p: AnyArray, k: int) -> AnyArray:
-            r: AnyArray = np.take(p[k:k + n].reshape(-1), rough).astype(np.float64)
-            return r
-
-        sbx, sfx, sby, sfy = steps(px, 1), steps(px, 2), steps(py, 1), steps(py, 2)
-        sbbx, sffx, sbby, sffy = steps(px, 0), steps(px, 3), steps(py, 0), steps(py, 3)
-        with np.errstate(invalid="ignore"):
-            nbv, nfv = np.abs(sbx) + np.abs(sby), np.abs(sfx) + np.abs(sfy)
-            nbb, nff = np.abs(sbbx) + np.abs(sbby), np.abs(sffx) + np.abs(sffy)
-            k, big = _JUMP_RATIO - 1.0, np.finfo(np.float64).max
-            fwd2 = np.abs(sffx - sfx) + np.abs(sffy - sfy) <= np.minimum(k * np.fmin(nff, nfv) + _JUMP_PIXELS, big)
-            bwd2 = np.abs(sbbx - sbx) + np.abs(sbby - sby) <= np.minimum(k * np.fmin(nbb, nbv) + _JUMP_PIXELS, big)
-            use_f = np.isnan(nbv) | (nfv <= nbv)
-            out = []
-            for f, ff, bk, bb in ((sfx, sffx, sbx, sbbx), (sfy, sffy, sby, sbby)):
-                one = np.where(use_f, np.where(fwd2, 1.5 * f - 0.5 * ff, f), np.where(bwd2, 1.5 * bk - 0.5 * bb, bk))
-                one[~np.isfinite(one)] = 0.0
-                out.append(one)
-        np.put(cx.reshape(-1), rough, out[0])
-        np.put(cy.reshape(-1), rough, out[1])
-    return np.moveaxis(cx, 0, axis), np.moveaxis(cy, 0, axis)
+def _jacobian(jacobian: Any, rows: int, cols: int) -> AnyArray:
+    """A user-supplied Jacobian, checked, as a C-contiguous float32 or float64 array."""
+    j = np.asarray(jacobian)
+    if j.dtype == object or j.dtype.kind not in "fiu":
+        raise TypeError(f"jacobian: expected a real-valued array, got dtype {j.dtype}")
+    if j.shape != (rows, cols, 2, 2):
+        raise InvalidArgumentError(f"jacobian: expected shape {(rows, cols, 2, 2)}, got {j.shape}")
+    return np.ascontiguousarray(j, dtype=np.float32 if j.dtype == np.float32 else np.float64)
 
 
 def map_jacobian(map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike] = None) -> AnyArray:
@@ -439,7 +351,7 @@ def map_jacobian(map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike] = None) ->
     map_x, map_y : array_like, shape (H, W)
         Source x (column) and y (row) coordinate of each output pixel, pixel
         centres at integers, as for ``cv2.remap``. ``map_y`` may be None when
-        ``map_x`` has shape (H, W, 2).
+        ``map_x`` has shape (H, W, 2). Any real dtype; see Notes.
 
     Returns
     -------
@@ -447,8 +359,8 @@ def map_jacobian(map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike] = None) ->
         ``J[..., i, j]`` = d(source_i) / d(output_j) in pixels per pixel, with
         source = (x, y) and output = (col, row): ``J[..., 0, 0]`` = dx/dcol,
         ``J[..., 0, 1]`` = dx/drow, ``J[..., 1, 0]`` = dy/dcol,
-        ``J[..., 1, 1]`` = dy/drow. float64 for float64 maps, float32 otherwise
-        (float64 for integer maps).
+        ``J[..., 1, 1]`` = dy/drow. float32 for float32 (and float16) maps,
+        float64 otherwise.
 
     Notes
     -----
@@ -462,30 +374,24 @@ def map_jacobian(map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike] = None) ->
     side has a finite step the derivative is 0 (a point footprint); a component
     that comes out non-finite (an infinite map value) is 0 as well.
 
-    float32 and float64 maps are differenced in Rust, in float64, in parallel
-    (crates/parvo-core/src/map_jacobian.rs); other float types in numpy.
+    The maps are differenced in Rust, in float64, in parallel
+    (crates/parvo-core/src/map_jacobian.rs). Integer maps are converted to
+    float64 (exactly, up to 2**53); float128 / longdouble maps are rounded to
+    float64 first, so they carry float64's precision (about 16 digits: map
+    values up to 2**53 keep their fraction to within 1e-16 relative), not
+    their own.
     """
     mx, my = _maps(map_x, map_y)
     if mx.size == 0:
-        raise ValueError(f"map_x: zero-size map {mx.shape}")
-    nat = _native_maps(mx, my)
-    if nat is not None:
-        j: AnyArray = _parvo.map_jacobian(nat[0], nat[1])
-        return j
-    return _map_jacobian_numpy(mx, my)
-
-
-def _map_jacobian_numpy(mx: AnyArray, my: AnyArray) -> AnyArray:
-    """map_jacobian's numpy reference (checked maps)."""
-    xc, yc = _axis_derivative(mx, my, 1)
-    xr, yr = _axis_derivative(mx, my, 0)
-    j = np.empty(mx.shape + (2, 2), dtype=xc.dtype)
-    j[..., 0, 0], j[..., 0, 1], j[..., 1, 0], j[..., 1, 1] = xc, xr, yc, yr
+        raise InvalidArgumentError(f"map_x: zero-size map {mx.shape}")
+    a, b = _map_pair(mx, my)
+    j: AnyArray = _parvo.map_jacobian(a, b)
     return j
 
 
 class _Coords:
-    """Per output pixel: uv (N, 2), derivatives (N, 2) each (or None), pixels to fill with cval."""
+    """Per output pixel: uv (N, 2), derivatives (N, 2) each (or None), pixels without a source
+    point (uv NaN; or None where there are none), and the largest GL rho (None: not known)."""
 
     __slots__ = ("uv", "dx", "dy", "invalid", "rho_max")
 
@@ -494,189 +400,21 @@ class _Coords:
         self.uv, self.dx, self.dy, self.invalid, self.rho_max = uv, dx, dy, invalid, rho_max
 
 
-def _blank(invalid: npt.NDArray[np.bool_], uv: F32, dx: Optional[F32], dy: Optional[F32]) -> None:
-    """Pixels to fill with cval: uv NaN (the core samples them to 0 and reads nothing), no footprint."""
-    w = invalid[:, None]
-    np.copyto(uv, np.float32(np.nan), where=w)
-    for d in (dx, dy):
-        if d is not None:
-            np.copyto(d, np.float32(0.0), where=w)
-
-
-def _nonfinite_rows(uv: F32) -> Optional[npt.NDArray[np.bool_]]:
-    if math.isfinite(float(np.sum(uv))):  # an overflow to inf only costs the exact check below
-        return None
-    bad: npt.NDArray[np.bool_] = np.asarray(~np.isfinite(uv).all(axis=1))
-    return bad if bad.any() else None
-
-
 def _remap_coords(mx: AnyArray, my: AnyArray, jacobian: Any, src: _Source, need_derivs: bool) -> _Coords:
-    if jacobian is None:
-        nat = _native_maps(mx, my)
-        if nat is not None:
-            return _remap_coords_native(nat[0], nat[1], src, need_derivs)
-    return _remap_coords_numpy(mx, my, jacobian, src, need_derivs)
-
-
-def _remap_coords_native(mx: AnyArray, my: AnyArray, src: _Source, need_derivs: bool) -> _Coords:
-    """uv, the derivatives from the maps, the pixels without a source point and rho_max in one
-    native pass (the same uv bits as numpy's; derivatives in float64, rounded once; rho_max
-    exact, where numpy's is exact only in how it compares with 1)."""
-    uv, dx, dy, any_invalid, rho = _parvo.remap_coords(mx, my, src.width, src.height, need_derivs)
+    """uv, the derivatives (from ``jacobian`` where given, else from the maps), the pixels without
+    a source point and rho_max, in one native pass."""
+    rows, cols = mx.shape
+    j = None if jacobian is None else _jacobian(jacobian, rows, cols)
+    a, b = _map_pair(mx, my)
+    uv, dx, dy, any_invalid, rho = _parvo.remap_coords(a, b, src.width, src.height, need_derivs,
+                                                       j if need_derivs else None)
     # Blanked pixels have uv NaN in both components, the others finite ones.
     invalid = np.isnan(uv[:, 0]) if any_invalid else None
-    return _Coords(uv, dx, dy, invalid, rho if _HAS_MIPMAPS_FLAG else None)
-
-
-def _remap_coords_numpy(mx: AnyArray, my: AnyArray, jacobian: Any, src: _Source, need_derivs: bool) -> _Coords:
-    rows, cols = mx.shape
-    n = rows * cols
-    w, h = src.width, src.height
-    uv3 = np.empty((rows, cols, 2), np.float32)
-    for k, (m, size) in enumerate(((mx, w), (my, h))):
-        col = uv3[..., k]
-        np.add(m, 0.5, out=col, casting="same_kind")
-        col *= np.float32(1.0 / size)
-    uv = uv3.reshape(n, 2)
-    invalid = _nonfinite_rows(uv)
-    dx = dy = None
-    if need_derivs:
-        if jacobian is not None:
-            j = np.asarray(jacobian)
-            if j.dtype == object or j.dtype.kind not in "fiu":
-                raise TypeError(f"jacobian: expected a real-valued array, got dtype {j.dtype}")
-            if j.shape != (rows, cols, 2, 2):
-                raise ValueError(f"jacobian: expected shape {(rows, cols, 2, 2)}, got {j.shape}")
-            xc, xr, yc, yr = j[..., 0, 0], j[..., 0, 1], j[..., 1, 0], j[..., 1, 1]
-        else:
-            xc, yc = _axis_derivative(mx, my, 1)
-            xr, yr = _axis_derivative(mx, my, 0)
-        d3x = np.empty((rows, cols, 2), np.float32)
-        d3y = np.empty((rows, cols, 2), np.float32)
-        np.multiply(xc, 1.0 / w, out=d3x[..., 0], casting="same_kind")
-        np.multiply(yc, 1.0 / h, out=d3x[..., 1], casting="same_kind")
-        np.multiply(xr, 1.0 / w, out=d3y[..., 0], casting="same_kind")
-        np.multiply(yr, 1.0 / h, out=d3y[..., 1], casting="same_kind")
-        dx, dy = d3x.reshape(n, 2), d3y.reshape(n, 2)
-    elif jacobian is not None:
-        j = np.asarray(jacobian)
-        if j.shape != (rows, cols, 2, 2):
-            raise ValueError(f"jacobian: expected shape {(rows, cols, 2, 2)}, got {j.shape}")
-    if invalid is not None:
-        _blank(invalid, uv, dx, dy)
-    rho = _rho_max(dx, dy, w, h) if (dx is not None and dy is not None and _HAS_MIPMAPS_FLAG) else None
     return _Coords(uv, dx, dy, invalid, rho)
 
 
-def _rho_max(dx: F32, dy: F32, w: int, h: int) -> float:
-    """The largest GL rho (longest derivative, in level-0 texels; non-finite components as 0), exact
-    in how it compares with 1 (all the callers ask): from the per-component maxima, the longest
-    single component is a lower bound and the longest combination an upper bound (at most
-    sqrt(2) times it); only when 1 lies between them is every sample's rho computed."""
-    s = np.array([w, h], np.float64)
-
-    def longest(col: AnyArray) -> float:
-        if not col.size:
-            return 0.0
-        m = float(np.abs(col).max())
-        if not math.isfinite(m):  # non-finite components do not count (as 0)
-            fin = col[np.isfinite(col)]
-            m = float(np.abs(fin).max()) if fin.size else 0.0
-        return m
-
-    parts = [np.array([longest(d[:, 0]), longest(d[:, 1])]) * s for d in (dx, dy)]
-    lower = max(float(p.max()) for p in parts)
-    upper = max(float(np.hypot(p[0], p[1])) for p in parts)
-    if lower > 1.0 or upper <= 1.0:
-        return lower if lower > 1.0 else upper
-    m = np.zeros(dx.shape[0], np.float64)
-    for d in (dx, dy):
-        q = (d.astype(np.float64) * s) ** 2
-        q[~np.isfinite(q)] = 0.0
-        np.fmax(m, q[:, 0] + q[:, 1], out=m)
-    return float(np.sqrt(m.max())) if m.size else 0.0
-
-
-def _plane(cx: float, cy: float, c0: float, rows: int, cols: int, out: Optional[F32] = None) -> F32:
-    """cx * col + cy * row + c0 on the output grid, float32, C-contiguous."""
-    a = (cx * np.arange(cols, dtype=np.float64)).astype(np.float32)
-    b = (cy * np.arange(rows, dtype=np.float64) + c0).astype(np.float32)
-    if out is None:
-        out = np.empty((rows, cols), np.float32)
-    np.add(a[None, :], b[:, None], out=out)
-    return out
-
-
-def _constant_pairs(n: int, a: float, b: float) -> F32:
-    """(n, 2) float32 filled with (a, b) (through a complex64 view: one contiguous fill)."""
-    r = np.empty((n, 2), np.float32)
-    r.view(np.complex64).fill(np.complex64(complex(a, b)))
-    return r
-
-
-def _projective_coords(m: npt.NDArray[np.float64], forward: npt.NDArray[np.float64], rows: int, cols: int,
-                       src: _Source, need_derivs: bool) -> _Coords:
-    """uv and the analytic Jacobian of (col, row) -> M (col, row, 1) for every output pixel.
-
-    ``m`` maps output pixels to source pixels; ``forward`` is its inverse (it tells
-    on which side of the horizon the image lies)."""
-    w, h = src.width, src.height
-    n = rows * cols
-    # Pixel -> normalised uv folded into the matrix: u = (x + 0.5) / W, v = (y + 0.5) / H.
-    s = np.array([[1.0 / w, 0.0, 0.5 / w], [0.0, 1.0 / h, 0.5 / h], [0.0, 0.0, 1.0]])
-    m = m / np.abs(m[2]).max()
-    mn = s @ m
-    uv3 = np.empty((rows, cols, 2), np.float32)
-    uv = uv3.reshape(n, 2)
-    dx = dy = None
-    invalid: Optional[npt.NDArray[np.bool_]] = None
-    rho: Optional[float] = None
-    if m[2, 0] == 0.0 and m[2, 1] == 0.0:  # affine: w is constant, so is the Jacobian
-        mn = mn / m[2, 2]
-        for k in range(2):
-            np.copyto(uv3[..., k], _plane(mn[k, 0], mn[k, 1], mn[k, 2], rows, cols))
-        if need_derivs:
-            dx = _constant_pairs(n, mn[0, 0], mn[1, 0])
-            dy = _constant_pairs(n, mn[0, 1], mn[1, 1])
-        return _Coords(uv, dx, dy, None, None)
-    # The image's side of the horizon: w of a preimage has the sign of the forward
-    # map's w there (M = forward^-1), and the image centre is in front.
-    centre = forward @ np.array([(w - 1) / 2.0, (h - 1) / 2.0, 1.0])
-    side = 1.0 if centre[2] >= 0.0 else -1.0
-    corners = [side * (m[2, 0] * cc + m[2, 1] * rr + m[2, 2]) for cc in (0.0, cols - 1.0) for rr in (0.0, rows - 1.0)]
-    iw = _plane(m[2, 0], m[2, 1], m[2, 2], rows, cols)
-    if min(corners) <= 0.0:
-        # The horizon crosses the output: pixels on or beyond it have no preimage in front.
-        bad = np.asarray(iw * np.float32(side) <= 0.0).reshape(n)
-        invalid = bad if bad.any() else None
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        np.reciprocal(iw, out=iw)
-        planes = []
-        for k in range(2):
-            p = _plane(mn[k, 0], mn[k, 1], mn[k, 2], rows, cols)
-            p *= iw
-            np.copyto(uv3[..., k], p)
-            planes.append(p)
-        if need_derivs:
-            d3x = np.empty((rows, cols, 2), np.float32)
-            d3y = np.empty((rows, cols, 2), np.float32)
-            t = np.empty((rows, cols), np.float32)
-            # du/dcol = (Mn00 - u M20) / w, dv/dcol = (Mn10 - v M20) / w; along rows with column 1.
-            for d3, j in ((d3x, 0), (d3y, 1)):
-                for k in range(2):
-                    np.multiply(planes[k], np.float32(-m[2, j]), out=t)
-                    t += np.float32(mn[k, j])
-                    np.multiply(t, iw, out=d3[..., k])
-            dx, dy = d3x.reshape(n, 2), d3y.reshape(n, 2)
-    if invalid is None:
-        invalid = _nonfinite_rows(uv)  # w = 0 exactly at a pixel centre, or float32 overflow
-    if invalid is not None:
-        _blank(invalid, uv, dx, dy)
-    return _Coords(uv, dx, dy, invalid, None)
-
-
 # ----------------------------------------------------------------------------------------------
-# Sampling and output
+# Sampling and output (in Rust: crates/parvo-core/src/warp.rs)
 # ----------------------------------------------------------------------------------------------
 
 @functools.lru_cache(maxsize=None)
@@ -698,46 +436,10 @@ def _ewa_interpolates() -> bool:
     r = _tsample(t, uv, dx, dy, filter="ewa", wrap="clamp-to-edge", border=[0.0])
     return bool(np.abs(r[..., 0] - a).max() < 1e-4)
 
-
-def _rows(a: F32) -> AnyArray:
-    """A C-contiguous (N, C) array as N opaque rows (for take / put of whole rows)."""
-    return np.ascontiguousarray(a).view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).reshape(-1)
-
-
 def _tsample(tex: Texture, uv: Any, dx: Any, dy: Any, *, filter: str, wrap: str, border: Sequence[float],
              out: Optional[F32] = None) -> F32:
     r: F32 = tex.sample(uv, dx, dy, filter=filter, wrap=wrap, border=border, out=out)  # type: ignore[assignment]
     return r
-
-
-def _sample_texture(tex: Texture, co: _Coords, filter: str, wrap: str, border: Sequence[float], out: F32) -> None:
-    if filter in _POINT_FILTERS or co.dx is None or co.dy is None:
-        tex.sample(co.uv, filter=filter, wrap=wrap, border=border, out=out)
-        return
-    if filter == "ewa" and not _ewa_interpolates():
-        # GL's magnification rule: bilinear where the footprint is at most one texel
-        # (lambda <= 0), ewa from two texels on (lambda >= 1), a linear cross-fade between.
-        lam = tex.lod(co.dx, co.dy)
-        with np.errstate(invalid="ignore"):
-            idx = np.flatnonzero(lam > 0.0)
-        if idx.size == lam.size and float(lam.min()) >= 1.0:
-            tex.sample(co.uv, co.dx, co.dy, filter="ewa", wrap=wrap, border=border, out=out)
-            return
-        tex.sample(co.uv, filter="bilinear", wrap=wrap, border=border, out=out)
-        if idx.size:
-            # np.take(axis=0) and put() on row-sized void views: far faster than fancy indexing.
-            e = _tsample(tex, np.take(co.uv, idx, axis=0), np.take(co.dx, idx, axis=0),
-                         np.take(co.dy, idx, axis=0), filter="ewa", wrap=wrap, border=border)
-            t = np.take(lam, idx)
-            np.minimum(t, np.float32(1.0), out=t)
-            base = np.take(out, idx, axis=0)
-            e -= base
-            e *= t[:, None]
-            e += base
-            np.put(_rows(out), idx, _rows(e))
-        return
-    tex.sample(co.uv, co.dx, co.dy, filter=filter, wrap=wrap, border=border, out=out)
-
 
 def _fill_groups(groups: List[Tuple[int, int]], flat: AnyArray, one: Callable[[int, int, AnyArray], object]) -> None:
     """``one(a, b, dst)`` fills dst, (n, b - a), with channels a..b of ``flat`` (n, C): straight
@@ -749,104 +451,6 @@ def _fill_groups(groups: List[Tuple[int, int]], flat: AnyArray, one: Callable[[i
         part = np.empty((flat.shape[0], b - a), flat.dtype)
         one(a, b, part)
         flat[:, a:b] = part
-
-
-def _sample(src: _Source, textures: List[Texture], co: _Coords, filter: str, wrap: str,
-            border_lin: npt.NDArray[np.float64]) -> F32:
-    n = co.uv.shape[0]
-    c = src.channels
-    res = np.empty((n, c), np.float32)
-    groups = src.groups()
-    tex = dict(zip(groups, textures))
-    _fill_groups(groups, res, lambda a, b, dst: _sample_texture(
-        tex[a, b], co, filter, wrap, [float(x) for x in border_lin[a:b]], dst))
-    if co.invalid is not None:
-        np.copyto(res, border_lin.astype(np.float32), where=co.invalid[:, None])
-    return res
-
-
-_TABLE_SHIFT = 12  # float32 bits >> 12: 11 mantissa bits, bins 2^-11 wide (relative)
-
-
-@functools.lru_cache(maxsize=None)
-def _u8_table(srgb: bool) -> npt.NDArray[np.uint8]:
-    """uint8 code for every float32 bit pattern >> 12 (bin centres; negatives and NaN -> 0)."""
-    tab = np.zeros(1 << (32 - _TABLE_SHIFT), np.uint8)  # negative values (sign bit set) -> 0
-    one = int(np.array(1.0, np.float32).view(np.uint32)) >> _TABLE_SHIFT
-    tab[one:1 << (31 - _TABLE_SHIFT)] = 255  # 1.0 and above, inf; NaN -> 255 (never reaches here)
-    idx = np.arange(one, dtype=np.uint32)
-    centre = ((idx << _TABLE_SHIFT) | (1 << (_TABLE_SHIFT - 1))).view(np.float32).astype(np.float64)
-    enc = _srgb_encode(centre) if srgb else centre
-    tab[:one] = np.clip(np.rint(enc * 255.0), 0.0, 255.0).astype(np.uint8)
-    return tab
-
-
-def _to_uint8(res: F32, src: _Source) -> npt.NDArray[np.uint8]:
-    n, c = res.shape
-    if not src.srgb:
-        # round half up of x * 255 (x >= 0), clipped
-        res *= np.float32(255.0)
-        res += np.float32(0.5)
-        np.clip(res, 0.0, 255.0, out=res)
-        return res.astype(np.uint8)
-    # Index = float32 bits >> 12, straight into intp (take() would cast 32-bit indices itself).
-    idx = np.empty((n, c), np.intp)
-    np.right_shift(res.view(np.uint32), np.int64(_TABLE_SHIFT), out=idx)
-    dst = np.empty((n, c), np.uint8)
-    k = src.colour
-    if k == c:
-        np.take(_u8_table(True), idx, out=dst, mode="clip")
-    else:
-        dst[:, :k] = np.take(_u8_table(True), idx[:, :k], mode="clip")
-        dst[:, k:] = np.take(_u8_table(False), idx[:, k:], mode="clip")
-    return dst
-
-
-def _encode_float(res: F32, src: _Source) -> F32:
-    if src.srgb:
-        k = src.colour
-        res[:, :k] = _srgb_encode(res[:, :k])
-    if src.scale != 1.0:
-        res *= np.float32(src.scale)
-    return res
-
-
-def _encode(res: F32, src: _Source, dtype: np.dtype[Any]) -> AnyArray:
-    """Linear float32 (N, C) -> the output's dtype and encoding (res is consumed)."""
-    if dtype == np.uint8:
-        return _to_uint8(res, src)
-    f = _encode_float(res, src)
-    if dtype == np.uint16:
-        f += np.float32(0.5)
-        np.clip(f, 0.0, 65535.0, out=f)
-        return f.astype(np.uint16)
-    return f
-
-
-# Output rows are filtered in blocks of about this many pixels: the coordinate,
-# derivative and result arrays of a block stay in the caches (about 1.5x faster
-# than whole-frame passes over 2000 x 1500 pixels).
-_BLOCK_PIXELS = 1 << 16
-
-
-def _run(src: _Source, rows: int, cols: int, coords: Callable[[int, int], _Coords], filter: str, wrap: str,
-         border_lin: npt.NDArray[np.float64], mipmaps: bool, out: Optional[AnyArray]) -> AnyArray:
-    """Sample and encode the output, block of rows by block of rows; coords(r0, r1) gives a block's."""
-    textures = src.textures(mipmaps)
-    shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, src.channels)
-    dtype = src.dtype if out is None else out.dtype
-    direct = out is not None and out.flags.c_contiguous
-    result: AnyArray = out if (out is not None and direct) else np.empty(shape, dtype)
-    step = max(1, _BLOCK_PIXELS // cols)
-    for r0 in range(0, rows, step):
-        r1 = min(rows, r0 + step)
-        res = _sample(src, textures, coords(r0, r1), filter, wrap, border_lin)
-        result[r0:r1] = _encode(res, src, dtype).reshape((r1 - r0,) + shape[1:])
-    if out is not None and not direct:
-        np.copyto(out, result)
-        return out
-    return result
-
 
 def _image_side(forward: npt.NDArray[np.float64], w: int, h: int) -> float:
     """+1 or -1: the sign of w (of the output-to-source map) on the image's side of the
@@ -915,33 +519,19 @@ def _direct_u8(src: _Source, rows: int, cols: int, filter: str, out: Optional[An
     return result
 
 
-def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
+def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str, reflect: bool,
                      border_lin: npt.NDArray[np.float64], mlist: List[List[float]], side: float,
                      out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` for the projective map ``mlist`` (output pixel -> source pixel)."""
     return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.warp_bilinear_u8(
-        img, mlist, rows, cols, side, wrap, wrap, lin, lin, srgb, dst))
+        img, mlist, rows, cols, side, wrap, wrap, lin, lin, srgb, dst, reflect=reflect))
 
 
-def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str,
+def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str, reflect: bool,
                   border_lin: npt.NDArray[np.float64], uv: F32, out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` at the given coordinates (uv NaN where a pixel has no source point)."""
     return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.remap_bilinear_u8(
-        img, uv, wrap, wrap, lin, lin, srgb, dst))
-
-
-def _block_view(co: _Coords, cols: int) -> Callable[[int, int], _Coords]:
-    """Row blocks of whole-frame coordinates (views, no copies)."""
-    def block(r0: int, r1: int) -> _Coords:
-        s = slice(r0 * cols, r1 * cols)
-        return _Coords(co.uv[s], None if co.dx is None else co.dx[s], None if co.dy is None else co.dy[s],
-                       None if co.invalid is None else _any_or_none(co.invalid[s]), None)
-    return block
-
-
-def _any_or_none(m: npt.NDArray[np.bool_]) -> Optional[npt.NDArray[np.bool_]]:
-    return m if m.any() else None
-
+        img, uv, wrap, wrap, lin, lin, srgb, dst, reflect=reflect))
 
 def _needs_mipmaps(filter: str, rho_max: Optional[float]) -> bool:
     """Whether some footprint is above one texel (rho_max None: not known, assume so)."""
@@ -973,7 +563,9 @@ def _projective_rho_max(m: npt.NDArray[np.float64], rows: int, cols: int, w: int
 
 def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, filter: str = DEFAULT_FILTER,
           border: str = "constant", cval: Union[float, Sequence[float]] = 0.0, srgb: Optional[bool] = None,
-          jacobian: Optional[npt.ArrayLike] = None, out: Optional[AnyArray] = None) -> AnyArray:
+          jacobian: Optional[npt.ArrayLike] = None, out: Optional[AnyArray] = None,
+          max_aniso: int = 16, probe_density: float = 1.0, spp: int = 16, lod_bias: float = 0.0,
+          min_lod: Optional[float] = None, max_lod: Optional[float] = None) -> AnyArray:
     """Warp an image through per-pixel maps, filtering each pixel's footprint.
 
     A drop-in for ``cv2.remap(image, map_x, map_y, interpolation, borderMode,
@@ -1015,11 +607,16 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     border : str, optional
         ``"constant"`` (default: ``cval`` outside the image, blended at its
         edge as ``cv2.BORDER_CONSTANT`` does), ``"edge"``
-        (``cv2.BORDER_REPLICATE``), ``"wrap"`` (``cv2.BORDER_WRAP``) or
-        ``"reflect"``: GL's mirrored repeat, edge texels repeated (``cba|abc|
-        cba``), which is ``cv2.BORDER_REFLECT`` and numpy's / scikit-image's
-        ``"symmetric"`` (their ``"reflect"``, ``cv2.BORDER_REFLECT_101``, has
-        no parvo counterpart). Names of ``parvo.WRAPS`` are accepted too.
+        (``cv2.BORDER_REPLICATE``), ``"wrap"`` (``cv2.BORDER_WRAP``),
+        ``"symmetric"``: GL's mirrored repeat, the edge pixel repeated
+        (``cba|abc|cba``: numpy's and scikit-image's ``"symmetric"``,
+        ``cv2.BORDER_REFLECT``), or ``"reflect"``: numpy's and
+        scikit-image's, the edge pixel not repeated (``dcb|abcd|cba``:
+        ``cv2.BORDER_REFLECT_101``; a ramp 0 1 2 3 4 shifted right by two
+        reads 2 1 0 1 2). ``"reflect"`` reflects every source point about the
+        first and last pixel centres before sampling: exact for the point
+        filters; where a footprint reaches beyond the edge it reads
+        ``mirrored-repeat`` there. Names of ``parvo.WRAPS`` are accepted too.
     cval : float or sequence of float, optional
         The value outside the image for ``border="constant"``, and for pixels
         with non-finite source coordinates in every mode: one value, or one
@@ -1033,12 +630,20 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     jacobian : array_like, shape (rows, cols, 2, 2), optional
         The map's Jacobian in pixels per pixel: ``jacobian[..., i, j]`` =
         d(source_i) / d(output_j) with source = (x, y), output = (col, row)
-        (the layout :func:`parvo.warp.map_jacobian` returns). Only the
-        mipmapped and footprint filters read it.
+        (the layout :func:`parvo.warp.map_jacobian` returns); any real
+        dtype (float32 is used as it is, others as float64). Only the
+        mipmapped and footprint filters read it; a non-finite entry makes
+        that pixel's footprint a point.
     out : ndarray, optional
         Array to write into: shape (rows, cols) for a 2-D image, (rows, cols,
         C) otherwise; the image's dtype, or float32 / float64 for unrounded
         values in the image's units (0..255 for uint8).
+    max_aniso, probe_density, spp, lod_bias, min_lod, max_lod : optional
+        The sampler's parameters, as for :meth:`parvo.Texture.sample` (same
+        defaults and ranges): ``max_aniso`` (1..64) for ``aniso``,
+        ``aniso-ellipse`` and ``ewa``; ``probe_density`` (1..4) for the
+        aniso filters; ``spp`` for ``supersample``; ``lod_bias`` added to
+        every pixel's lambda, which ``min_lod`` / ``max_lod`` clamp.
 
     Returns
     -------
@@ -1052,11 +657,15 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     TypeError
         ``image``, ``map_x``, ``map_y``, ``jacobian`` or ``out`` of an
         unsupported dtype or type; ``filter`` or ``border`` not a string.
-    ValueError
-        Map shapes that differ or are not 2-D; ``jacobian``, ``out`` or
-        ``cval`` of the wrong shape; an output of zero pixels or above
-        ``parvo.warp.MAX_OUTPUT_PIXELS``; unknown ``filter`` / ``border``
-        names; non-finite ``cval`` or float image values.
+    parvo.UnknownNameError
+        (a ValueError) Unknown ``filter`` / ``border`` names.
+    parvo.TooLargeError
+        (a ValueError) An output above ``parvo.warp.MAX_OUTPUT_PIXELS``.
+    parvo.InvalidArgumentError
+        (a ValueError) Map shapes that differ or are not 2-D; ``jacobian``,
+        ``out`` or ``cval`` of the wrong shape; an output of zero pixels;
+        sampler parameters out of range; non-finite ``cval`` or float image
+        values. (Some of these checks raise the plain ValueError.)
 
     See Also
     --------
@@ -1072,8 +681,12 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     u = (x + 0.5) / W, v = (y + 0.5) / H, and the Jacobian the sampler's
     derivatives duv_dx = (dx/dcol / W, dy/dcol / H), duv_dy = (dx/drow / W,
     dy/drow / H). The coordinates and the Jacobian from the maps are
-    computed in Rust in float64 (crates/parvo-core/src/map_jacobian.rs;
-    float32 and float64 maps), and sampling and the conversion to the output
+    computed in Rust in float64 (crates/parvo-core/src/map_jacobian.rs).
+    Maps of any real dtype are accepted: float32 (and narrower) maps are
+    read as float32, all others as float64: integer maps exactly (up to
+    2**53), float128 / longdouble maps rounded to float64 first, so they
+    carry float64's precision (about 16 significant digits), not their own.
+    Sampling and the conversion to the output
     dtype run there in one parallel pass; :func:`warp_perspective` and
     :func:`warp_affine` compute every pixel's source point and analytic
     Jacobian there too (crates/parvo-core/src/warp.rs). A ``"bilinear"``
@@ -1093,30 +706,31 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     """
     src = _source(image, srgb)
     filt = _check_filter(filter)
-    wrap = _check_border(border)
+    wrap, reflect = _check_border(border)
+    sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
     mx, my = _maps(map_x, map_y)
     rows, cols = mx.shape
     _check_size("map_x", rows, cols)
     o = _check_out(out, rows, cols, src)
     cv = _cval(cval, src)
     co = _remap_coords(mx, my, jacobian, src, filt not in _POINT_FILTERS)
-    mip = _needs_mipmaps(filt, co.rho_max)
-    if _HAS_NATIVE and _USE_NATIVE:
-        direct = _direct_remap(src, rows, cols, filt, wrap, cv, co.uv, o)
-        if direct is not None:
-            return direct
+    direct = _direct_remap(src, rows, cols, filt, wrap, reflect, cv, co.uv, o)
+    if direct is not None:
+        return direct
 
-        def one(core: _parvo.TextureCore, border: Tuple[float, float, float, float], cv4: Tuple[float, float,
-                float, float], ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-            core.remap_encoded(co.uv, co.dx, co.dy, filt, wrap, wrap, border, cv4, ewa_rule, dst, scale=scale)
-        return _run_native(src, rows, cols, filt, cv, mip, o, one)
-    return _run(src, rows, cols, _block_view(co, cols), filt, wrap, cv, mip, o)
+    def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
+        core.remap_encoded(co.uv, co.dx, co.dy, filt, wrap, wrap, border, cv4, ewa_rule, dst, scale=scale,
+                           reflect=reflect, max_aniso=sp.max_aniso, spp=sp.spp, probe_density=sp.probe_density,
+                           lod_bias=sp.lod_bias, min_lod=sp.min_lod, max_lod=sp.max_lod)
+    return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, co.rho_max), o, one)
 
 
 def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequence[int]], *,
                      inverse_map: bool = False, filter: str = DEFAULT_FILTER, border: str = "constant",
                      cval: Union[float, Sequence[float]] = 0.0, srgb: Optional[bool] = None,
-                     out: Optional[AnyArray] = None) -> AnyArray:
+                     out: Optional[AnyArray] = None, max_aniso: int = 16, probe_density: float = 1.0,
+                     spp: int = 16, lod_bias: float = 0.0, min_lod: Optional[float] = None,
+                     max_lod: Optional[float] = None) -> AnyArray:
     """Warp an image by a homography, filtering each pixel's footprint.
 
     The counterpart of ``cv2.warpPerspective`` and of
@@ -1151,9 +765,10 @@ def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequen
         :func:`remap` for what each reads and for ``"ewa"``'s magnification
         rule.
     border : str, optional
-        ``"constant"`` (default), ``"edge"``, ``"wrap"`` or ``"reflect"``
-        (mirrored repeat = ``cv2.BORDER_REFLECT`` = numpy's ``"symmetric"``),
-        or a name of ``parvo.WRAPS``; see :func:`remap`.
+        ``"constant"`` (default), ``"edge"``, ``"wrap"``, ``"symmetric"``
+        (mirrored repeat = ``cv2.BORDER_REFLECT``), ``"reflect"`` (numpy's:
+        ``cv2.BORDER_REFLECT_101``) or a name of ``parvo.WRAPS``; see
+        :func:`remap`.
     cval : float or sequence of float, optional
         The value outside the image for ``border="constant"`` and beyond the
         horizon (see Notes), in the image's units; one value or one per
@@ -1165,6 +780,9 @@ def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequen
     out : ndarray, optional
         Array to write into, (rows, cols[, C]), with the image's dtype or a
         float dtype (unrounded values in the image's units).
+    max_aniso, probe_density, spp, lod_bias, min_lod, max_lod : optional
+        The sampler's parameters, as for :meth:`parvo.Texture.sample`; see
+        :func:`remap`.
 
     Returns
     -------
@@ -1210,13 +828,16 @@ def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequen
     >>> parvo.warp_perspective(img, H, (150, 200)).shape
     (150, 200, 3)
     """
-    return _warp(image, H, output_shape, inverse_map, filter, border, cval, srgb, out, affine=False)
+    sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
+    return _warp(image, H, output_shape, inverse_map, filter, border, cval, srgb, out, sp, affine=False)
 
 
 def warp_affine(image: Any, A: npt.ArrayLike, output_shape: Optional[Sequence[int]], *,
                 inverse_map: bool = False, filter: str = DEFAULT_FILTER, border: str = "constant",
                 cval: Union[float, Sequence[float]] = 0.0, srgb: Optional[bool] = None,
-                out: Optional[AnyArray] = None) -> AnyArray:
+                out: Optional[AnyArray] = None, max_aniso: int = 16, probe_density: float = 1.0,
+                spp: int = 16, lod_bias: float = 0.0, min_lod: Optional[float] = None,
+                max_lod: Optional[float] = None) -> AnyArray:
     """Warp an image by an affine map, filtering each pixel's footprint.
 
     The counterpart of ``cv2.warpAffine`` and of ``skimage.transform.warp``
@@ -1240,8 +861,8 @@ def warp_affine(image: Any, A: npt.ArrayLike, output_shape: Optional[Sequence[in
         One of ``parvo.FILTERS``; default ``"aniso"``
         (``parvo.warp.DEFAULT_FILTER``). See :func:`remap`.
     border : str, optional
-        ``"constant"`` (default), ``"edge"``, ``"wrap"``, ``"reflect"`` or a
-        name of ``parvo.WRAPS``; see :func:`remap`.
+        ``"constant"`` (default), ``"edge"``, ``"wrap"``, ``"symmetric"``,
+        ``"reflect"`` or a name of ``parvo.WRAPS``; see :func:`remap`.
     cval : float or sequence of float, optional
         Value outside the image for ``border="constant"``, in the image's
         units; one value or one per channel.
@@ -1250,6 +871,9 @@ def warp_affine(image: Any, A: npt.ArrayLike, output_shape: Optional[Sequence[in
     out : ndarray, optional
         Array to write into, (rows, cols[, C]), the image's dtype or a float
         dtype.
+    max_aniso, probe_density, spp, lod_bias, min_lod, max_lod : optional
+        The sampler's parameters, as for :meth:`parvo.Texture.sample`; see
+        :func:`remap`.
 
     Returns
     -------
@@ -1278,15 +902,16 @@ def warp_affine(image: Any, A: npt.ArrayLike, output_shape: Optional[Sequence[in
     >>> parvo.warp_affine(img, [[1, 0, 1], [0, 1, 0]], (3, 4), filter="bilinear")[0]
     array([0, 0, 1, 2], dtype=uint8)
     """
-    return _warp(image, A, output_shape, inverse_map, filter, border, cval, srgb, out, affine=True)
+    sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
+    return _warp(image, A, output_shape, inverse_map, filter, border, cval, srgb, out, sp, affine=True)
 
 
 def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, border: Any, cval: Any,
-          srgb: Any, out: Any, *, affine: bool) -> AnyArray:
+          srgb: Any, out: Any, sampler: _SamplerParams, *, affine: bool) -> AnyArray:
     name = "A" if affine else "H"
     src = _source(image, srgb)
     filt = _check_filter(filter)
-    wrap = _check_border(border)
+    wrap, reflect = _check_border(border)
     if not isinstance(inverse_map, (bool, np.bool_)):
         raise TypeError(f"inverse_map: expected True or False, got {type(inverse_map).__name__}")
     mat = _matrix(name, m, affine)
@@ -1299,25 +924,17 @@ def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, 
         back = back / back[2, 2]
         back[2, :2] = 0.0
     derivs = filt not in _POINT_FILTERS
-    rho: Optional[float] = None
-    if derivs and _HAS_MIPMAPS_FLAG:
-        rho = _projective_rho_max(back, rows, cols, src.width, src.height)
-    if _HAS_NATIVE and _USE_NATIVE:
-        side = _image_side(fwd, src.width, src.height)
-        mlist = [[float(x) for x in r] for r in back]
+    rho = _projective_rho_max(back, rows, cols, src.width, src.height) if derivs else None
+    side = _image_side(fwd, src.width, src.height)
+    mlist = [[float(x) for x in r] for r in back]
+    direct = _direct_bilinear(src, rows, cols, filt, wrap, reflect, cv, mlist, side, o)
+    if direct is not None:
+        return direct
+    sp = sampler
 
-        direct = _direct_bilinear(src, rows, cols, filt, wrap, cv, mlist, side, o)
-        if direct is not None:
-            return direct
-
-        def one(core: _parvo.TextureCore, border: Tuple[float, float, float, float], cv4: Tuple[float, float,
-                float, float], ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-            core.warp_projective(mlist, rows, cols, side, filt, wrap, wrap, border, cv4, derivs, ewa_rule, dst,
-                                 scale=scale)
-        return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, rho), o, one)
-
-    def block(r0: int, r1: int) -> _Coords:
-        # The same map on output rows r0..r1: M times a shift of r0 rows.
-        shift = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, float(r0)], [0.0, 0.0, 1.0]])
-        return _projective_coords(back @ shift, fwd, r1 - r0, cols, src, derivs)
-    return _run(src, rows, cols, block, filt, wrap, cv, _needs_mipmaps(filt, rho), o)
+    def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
+        core.warp_projective(mlist, rows, cols, side, filt, wrap, wrap, border, cv4, derivs, ewa_rule, dst,
+                             scale=scale, reflect=reflect, max_aniso=sp.max_aniso, spp=sp.spp,
+                             probe_density=sp.probe_density, lod_bias=sp.lod_bias, min_lod=sp.min_lod,
+                             max_lod=sp.max_lod)
+    return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, rho), o, one)

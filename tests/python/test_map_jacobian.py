@@ -1,5 +1,5 @@
 """parvo.warp.map_jacobian and remap's coordinate pass in Rust (crates/parvo-core/src/map_jacobian.rs)
-against the numpy reference (warp.py's _map_jacobian_numpy / _remap_coords_numpy) and against
+against the numpy model (tests/python/warp_reference.py: map_jacobian / remap_coords) and against
 analytic values: homographies, linear and quadratic maps, seams, NaN holes, tiny maps, dtypes, and
 the bad-input contract of the native entry points."""
 
@@ -10,8 +10,7 @@ import parvo
 from parvo import _parvo
 from parvo import warp as pw
 
-pytestmark = pytest.mark.skipif(not (pw._HAS_NATIVE and pw._HAS_NATIVE_JACOBIAN),
-                                reason="the extension lacks map_jacobian / remap_coords")
+import warp_reference as wref  # tests/python is on sys.path under pytest's default import mode
 
 
 def homography_maps(M, rows, cols, dtype=np.float64):
@@ -49,7 +48,7 @@ def smooth_maps(rng, rows, cols, dtype=np.float64):
 
 
 def numpy_jacobian(mx, my):
-    return pw._map_jacobian_numpy(mx, my)
+    return wref.map_jacobian(mx, my)
 
 
 def assert_matches_numpy(mx, my):
@@ -176,30 +175,35 @@ def test_dtypes_and_layouts(rng):
     np.testing.assert_array_equal(pw.map_jacobian(np.stack([mx, my], -1)), j64)
 
 
-def test_native_flag_switches_to_numpy(monkeypatch, rng):
-    mx, my = smooth_maps(rng, 20, 30, np.float32)
+def test_every_map_dtype_runs_native(monkeypatch, rng):
+    # One path in the package: every real dtype goes to the extension (float32 or float64).
+    mx, my = smooth_maps(rng, 20, 30)
     calls = []
     real = _parvo.map_jacobian
-    monkeypatch.setattr(_parvo, "map_jacobian", lambda a, b: calls.append(1) or real(a, b))
-    pw.map_jacobian(mx, my)
-    assert calls == [1]
-    monkeypatch.setattr(pw, "_USE_NATIVE_JACOBIAN", False)
-    pw.map_jacobian(mx, my)
-    monkeypatch.setattr(pw, "_USE_NATIVE_JACOBIAN", True)
-    monkeypatch.setattr(pw, "_USE_NATIVE", False)
-    pw.map_jacobian(mx, my)
-    assert calls == [1]
+    monkeypatch.setattr(_parvo, "map_jacobian", lambda a, b: calls.append(a.dtype) or real(a, b))
+    for dt in (np.float32, np.float64, np.float16, np.int32, np.longdouble):
+        j = pw.map_jacobian(mx.astype(dt), my.astype(dt))
+        assert j.dtype == (np.float32 if dt in (np.float32, np.float16) else np.float64)
+    assert calls == [np.float32, np.float64, np.float32, np.float64, np.float64]
+
+
+def test_longdouble_maps_carry_float64_precision(rng):
+    # float128 / longdouble maps are rounded to float64 first (the documented choice): the result
+    # is the float64 maps' Jacobian, and within float64 rounding of the long-double model's.
+    mx, my = smooth_maps(rng, 25, 31)
+    lx, ly = mx.astype(np.longdouble), my.astype(np.longdouble)
+    np.testing.assert_array_equal(pw.map_jacobian(lx, ly), pw.map_jacobian(mx, my))
+    want = wref.map_jacobian(lx, ly).astype(np.float64)
+    np.testing.assert_allclose(pw.map_jacobian(lx, ly), want, rtol=1e-12, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------------------------
 # remap's coordinates
 # ---------------------------------------------------------------------------------------------
 
-def both_coords(monkeypatch, mx, my, src, need_derivs):
-    native = pw._remap_coords(mx, my, None, src, need_derivs)
-    with monkeypatch.context() as m:
-        m.setattr(pw, "_USE_NATIVE_JACOBIAN", False)
-        reference = pw._remap_coords(mx, my, None, src, need_derivs)
+def both_coords(monkeypatch, mx, my, src, need_derivs, jacobian=None):
+    native = pw._remap_coords(mx, my, jacobian, src, need_derivs)
+    reference = wref.remap_coords(mx, my, jacobian, src, need_derivs)
     return native, reference
 
 
@@ -234,9 +238,8 @@ def test_remap_coords_match_numpy(monkeypatch, rng, dtype, need_derivs):
         for d, e in ((nat.dx, ref.dx), (nat.dy, ref.dy)):
             assert d.dtype == np.float32 and d.shape == (a.size, 2) and d.flags.c_contiguous
             np.testing.assert_allclose(d, e, rtol=2e-6, atol=1e-7)
-        if pw._HAS_MIPMAPS_FLAG:
-            assert nat.rho_max == exact_rho_max(nat.dx, nat.dy, src.width, src.height)
-            assert (nat.rho_max > 1.0) == (ref.rho_max > 1.0)
+        assert nat.rho_max == exact_rho_max(nat.dx, nat.dy, src.width, src.height)
+        assert (nat.rho_max > 1.0) == (ref.rho_max > 1.0)
     # The blanked pixels: uv NaN, no footprint.
     nat, _ = both_coords(monkeypatch, mx, my, src, True)
     bad = np.zeros(mx.shape, bool)
@@ -253,8 +256,7 @@ def test_remap_coords_rho_around_one(monkeypatch):
     for s in (0.999, 1.001):
         nat, ref = both_coords(monkeypatch, s * c, s * r, src, True)
         assert nat.rho_max == pytest.approx(s, rel=1e-6)
-        if pw._HAS_MIPMAPS_FLAG:
-            assert (nat.rho_max > 1.0) == (ref.rho_max > 1.0) == (s > 1.0)
+        assert (nat.rho_max > 1.0) == (ref.rho_max > 1.0) == (s > 1.0)
 
 
 @pytest.mark.parametrize("filter", ["bilinear", "trilinear", "aniso", "ewa", "nearest"])
@@ -266,12 +268,8 @@ def test_remap_with_native_coords_equals_numpy_coords(monkeypatch, rng, filter):
     for dtype in (np.float32, np.float64):
         mx, my = homography_maps(M, 30, 40, dtype)
         mx[5, 6] = np.nan
-        out = {}
-        for flag in (True, False):
-            with monkeypatch.context() as m:
-                m.setattr(pw, "_USE_NATIVE_JACOBIAN", flag)
-                out[flag] = parvo.remap(img, mx, my, filter=filter, border="edge", cval=0.5)
-        a, b = out[True], out[False]
+        a = parvo.remap(img, mx, my, filter=filter, border="edge", cval=0.5)
+        b = wref.remap(img, mx, my, filter=filter, border="edge", cval=0.5)
         assert a.dtype == b.dtype == np.float32 and a.shape == b.shape == (30, 40, 3)
         # Derivatives differ by float rounding only (f64 vs f32); aniso's probe count and ewa's
         # ellipse cut texels hard, so a rounding can move one in or out.
@@ -287,10 +285,45 @@ def test_remap_uint8_native_coords(monkeypatch, rng):
     M = np.array([[1.9, 0.2, 2.0], [0.05, 2.1, 1.0], [3e-3, 1e-3, 1.0]])
     mx, my = homography_maps(M, 30, 40, np.float32)
     a = parvo.remap(img, mx, my)
-    with monkeypatch.context() as m:
-        m.setattr(pw, "_USE_NATIVE_JACOBIAN", False)
-        b = parvo.remap(img, mx, my)
+    b = wref.remap(img, mx, my)
     assert np.abs(a.astype(int) - b).max() <= 1
+
+
+@pytest.mark.parametrize("jdtype", [np.float32, np.float64, np.int64, np.longdouble])
+def test_remap_coords_with_a_given_jacobian(monkeypatch, rng, jdtype):
+    # A user-supplied Jacobian goes to Rust too: the same uv bits as the model, derivatives J / size
+    # within float32 rounding, non-finite uv blanked, non-finite J passed on.
+    src = pw._source(np.zeros((37, 53, 3), np.uint8), None)
+    mx, my = smooth_maps(rng, 25, 31)
+    mx[3, 4] = np.nan
+    j = (rng.standard_normal((25, 31, 2, 2)) * 3).astype(jdtype)
+    if jdtype not in (np.int64,):
+        j[7, 8, 0, 1] = np.inf
+    nat, ref = both_coords(monkeypatch, mx, my, src, True, j)
+    np.testing.assert_array_equal(nat.uv, ref.uv)
+    np.testing.assert_array_equal(nat.invalid, ref.invalid)
+    for d, e in ((nat.dx, ref.dx), (nat.dy, ref.dy)):
+        np.testing.assert_allclose(d, e, rtol=3e-7, atol=0)
+    k = 7 * 31 + 8
+    if jdtype not in (np.int64,):
+        assert nat.dy[k, 0] == np.inf and np.isfinite(nat.dx[k]).all()
+    assert np.all(nat.dx[3 * 31 + 4] == 0) and np.all(np.isnan(nat.uv[3 * 31 + 4]))
+    fin = np.where(np.isfinite(nat.dx), nat.dx, 0.0), np.where(np.isfinite(nat.dy), nat.dy, 0.0)
+    assert nat.rho_max == exact_rho_max(fin[0], fin[1], src.width, src.height)
+
+
+def test_remap_with_a_given_jacobian_equals_the_model(rng):
+    img = rng.random((48, 64, 3)).astype(np.float32)
+    M = np.array([[2.2, 0.25, 1.013], [0.1, 1.7, 0.507], [4e-3, 2e-3, 1.0]])
+    mx, my = homography_maps(M, 30, 40)
+    j = homography_jacobian(M, 30, 40)
+    for filter in ("trilinear", "aniso"):
+        a = parvo.remap(img, mx, my, filter=filter, jacobian=j)
+        b = wref.remap(img, mx, my, filter=filter, jacobian=j)
+        assert np.abs(a.astype(np.float64) - b).max() <= (2.5e-4 if filter == "aniso" else 2e-5)
+        # The analytic Jacobian and the one estimated from the maps agree closely on a homography.
+        c = parvo.remap(img, mx, my, filter=filter)
+        assert np.abs(a.astype(np.float64) - c).max() <= 2e-2
 
 
 # ---------------------------------------------------------------------------------------------
@@ -337,3 +370,14 @@ def test_python_bad_input():
         pw.map_jacobian(np.zeros((3, 4), object), np.zeros((3, 4)))
     with pytest.raises(ValueError, match="map_x"):
         pw.map_jacobian(np.zeros((3, 4)))
+    a = np.zeros((3, 4), np.float32)
+    with pytest.raises(TypeError, match="jacobian"):
+        _parvo.remap_coords(a, a, 5, 5, True, np.zeros((3, 4, 2, 2), np.int32))
+    with pytest.raises(parvo.InvalidArgumentError, match="jacobian: expected shape"):
+        _parvo.remap_coords(a, a, 5, 5, True, np.zeros((3, 4, 2, 3), np.float32))
+    with pytest.raises(ValueError, match="jacobian: must be C-contiguous"):
+        _parvo.remap_coords(a, a, 5, 5, True, np.zeros((4, 3, 2, 2), np.float32).transpose(1, 0, 2, 3))
+    with pytest.raises(TypeError, match="jacobian"):
+        parvo.remap(np.zeros((5, 5)), a, a, jacobian=np.zeros((3, 4, 2, 2), object))
+    with pytest.raises(ValueError, match="jacobian: expected shape"):
+        parvo.remap(np.zeros((5, 5)), a, a, jacobian=np.zeros((3, 4, 2, 3)))

@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 import parvo
 from parvo import warp as pw
 
+import warp_reference as wref  # the numpy model (tests/python is on sys.path under pytest)
+
 
 def present(*names):
     """The names that this build of the core has (the rest are skipped, not failed)."""
@@ -116,7 +118,7 @@ def test_exported_and_default_filter():
     for f in (parvo.remap, parvo.warp_perspective, parvo.warp_affine):
         assert inspect.signature(f).parameters["filter"].default == expect
         assert f.__doc__ and "Parameters" in f.__doc__ and "Returns" in f.__doc__
-    assert pw.BORDERS == ("constant", "edge", "wrap", "reflect")
+    assert pw.BORDERS == ("constant", "edge", "wrap", "symmetric", "reflect")
 
 
 def test_shapes_and_dtypes(rng):
@@ -180,7 +182,7 @@ def test_identity_returns_the_image(rng, filter, srgb):
 
 
 @pytest.mark.parametrize("filter", present("nearest", "bilinear", "trilinear", "aniso", "ewa", pw.DEFAULT_FILTER))
-@pytest.mark.parametrize("border", ["constant", "edge", "wrap", "reflect"])
+@pytest.mark.parametrize("border", ["constant", "edge", "wrap", "symmetric", "reflect"])
 def test_integer_translation_is_exact(rng, filter, border):
     img = rng.integers(0, 256, (12, 15, 3), dtype=np.uint8)
     A = np.array([[1.0, 0.0, 3.0], [0.0, 1.0, -2.0]])  # input (x, y) -> output (x + 3, y - 2)
@@ -192,6 +194,9 @@ def test_integer_translation_is_exact(rng, filter, border):
         np.testing.assert_array_equal(r, np.roll(img, (-2, 3), axis=(0, 1)))
     elif border == "edge":
         np.testing.assert_array_equal(r[:10, :3], np.repeat(img[2:, :1], 3, axis=1))
+    if border != "constant":
+        # numpy.pad's mode of the same name is an independent reference: r[y, x] = ext[y + 2, x - 3].
+        np.testing.assert_array_equal(r, np.pad(img, ((0, 2), (3, 0), (0, 0)), mode=border)[2:, :15])
     # The same shift through the inverse map and through remap.
     r2 = parvo.warp_affine(img, [[1.0, 0.0, -3.0], [0.0, 1.0, 2.0]], (12, 15), inverse_map=True, filter=filter,
                            border=border, cval=7)
@@ -238,7 +243,7 @@ def test_constant_image_stays_constant(filter):
     M = np.linalg.inv(H)
     for img in (np.full((24, 32, 3), 77, np.uint8), np.full((24, 32), 0.3, np.float32)):
         v = 77 if img.dtype == np.uint8 else 0.3
-        for border in ("edge", "wrap", "reflect"):
+        for border in ("edge", "wrap", "symmetric", "reflect"):
             # (cval: the output crosses the horizon, beyond which pixels get cval)
             r = parvo.warp_perspective(img, H, (20, 25), filter=filter, border=border, cval=v)
             if img.dtype == np.uint8:
@@ -266,7 +271,8 @@ def test_constant_image_stays_constant_under_random_warps(coef, value):
     ("constant", [100, 100, 100, 55, 10, 70, 100, 100, 100]),
     ("edge", [10, 10, 10, 10, 10, 40, 40, 40, 40]),
     ("wrap", [20, 30, 40, 25, 10, 25, 10, 15, 20]),
-    ("reflect", [20, 15, 10, 10, 10, 40, 40, 30, 20]),  # mirrored repeat: ... 20 10 | 10 20 40 | 40 20 ...
+    ("symmetric", [20, 15, 10, 10, 10, 40, 40, 30, 20]),  # mirrored repeat: ... 20 10 | 10 20 40 | 40 20 ...
+    ("reflect", [40, 30, 20, 15, 10, 30, 20, 15, 10]),  # numpy's reflect: ... 40 20 | 10 20 40 | 20 10 ...
 ])
 def test_border_modes_by_hand(border, expect):
     row = np.array([[10, 20, 40]], np.uint8)
@@ -277,9 +283,34 @@ def test_border_modes_by_hand(border, expect):
         r = parvo.remap(img.astype(np.float32), mx, my, filter="bilinear", border=border, cval=100)
         np.testing.assert_allclose(r.ravel(), expect, atol=1e-4)
     # parvo's own wrap names are accepted too.
-    same = {"constant": "clamp-to-border", "edge": "clamp-to-edge", "wrap": "repeat", "reflect": "mirrored-repeat"}
-    r = parvo.remap(row, xs, np.zeros_like(xs), filter="bilinear", border=same[border], cval=100)
-    np.testing.assert_array_equal(r.ravel(), expect)
+    same = {"constant": "clamp-to-border", "edge": "clamp-to-edge", "wrap": "repeat", "symmetric": "mirrored-repeat"}
+    if border in same:
+        r = parvo.remap(row, xs, np.zeros_like(xs), filter="bilinear", border=same[border], cval=100)
+        np.testing.assert_array_equal(r.ravel(), expect)
+
+
+def test_symmetric_and_reflect_are_numpys_on_a_ramp():
+    # The issue's example: a ramp 0 1 2 3 4 shifted right by two reads 1 0 | 0 1 2 with numpy's
+    # "symmetric" (the edge pixel repeated) and 2 1 | 0 1 2 with its "reflect" (cv2 BORDER_REFLECT_101).
+    ramp = np.arange(5, dtype=np.float32)[None, :]
+    for border, want in (("symmetric", [1, 0, 0, 1, 2]), ("reflect", [2, 1, 0, 1, 2])):
+        np.testing.assert_array_equal(np.pad(ramp[0], (2, 0), mode=border)[:5], want)
+        for filter in [f for f in ("nearest", "bilinear", "bicubic", "trilinear", "aniso", "ewa") if f in parvo.FILTERS]:
+            r = parvo.warp_affine(ramp, [[1.0, 0.0, 2.0], [0.0, 1.0, 0.0]], (1, 5), filter=filter, border=border)
+            np.testing.assert_allclose(r[0], want, atol=1e-5, err_msg=f"{border} {filter}")
+    # Shifts by 1..12 in both directions against numpy.pad, on noise (float and uint8).
+    rng = np.random.default_rng(3)
+    for img in (rng.random((6, 7)).astype(np.float32), rng.integers(0, 256, (6, 7, 3), dtype=np.uint8)):
+        for border in ("symmetric", "reflect"):
+            for s in (-12, -5, -1, 1, 3, 6, 12):
+                pad = [(0, 0), (max(s, 0), max(-s, 0))] + [(0, 0)] * (img.ndim - 2)
+                ext = np.pad(img, pad, mode=border)
+                want = ext[:, :7] if s > 0 else ext[:, -7:]
+                r = parvo.warp_affine(img, [[1.0, 0.0, s], [0.0, 1.0, 0.0]], None, filter="bilinear", border=border)
+                np.testing.assert_allclose(r.astype(np.float64), want, atol=1e-5, err_msg=f"{border} {s}")
+                mx, my = np.meshgrid(np.arange(7.0) - s, np.arange(6.0))
+                r2 = parvo.remap(img, mx, my, filter="bilinear", border=border)
+                np.testing.assert_allclose(r2.astype(np.float64), r, atol=1e-5, err_msg=f"{border} {s}")
 
 
 def test_cval_per_channel_and_srgb():
@@ -304,7 +335,7 @@ def test_non_finite_maps_give_cval(rng):
     my[3, 4] = np.inf
     mx[0, 0] = -np.inf
     for filter in ["bilinear", pw.DEFAULT_FILTER]:
-        for border in ("constant", "edge", "wrap", "reflect"):
+        for border in ("constant", "edge", "wrap", "symmetric", "reflect"):
             r = parvo.remap(img, mx, my, filter=filter, border=border, cval=(9, 8, 7))
             for (i, j) in ((1, 2), (3, 4), (0, 0)):
                 np.testing.assert_array_equal(r[i, j], [9, 8, 7])
@@ -351,7 +382,7 @@ def test_bilinear_equals_cv2_itself(rng):
         got = parvo.remap(img, mx, my, filter="bilinear", cval=17, srgb=False)
         assert np.abs(got.astype(int) - ref).max() <= 1
         for border, cvb in (("edge", cv2.BORDER_REPLICATE), ("wrap", cv2.BORDER_WRAP),
-                            ("reflect", cv2.BORDER_REFLECT)):
+                            ("symmetric", cv2.BORDER_REFLECT), ("reflect", cv2.BORDER_REFLECT_101)):
             ref = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cvb)
             got = parvo.remap(img, mx, my, filter="bilinear", border=border, srgb=False)
             assert np.abs(got.astype(int) - ref).max() <= 1, border
@@ -617,7 +648,6 @@ def test_mip_levels_only_when_a_footprint_needs_them(monkeypatch, rng):
 
     pw._ewa_interpolates()  # cached before the patch
     monkeypatch.setattr(pw, "Texture", Recording)
-    monkeypatch.setattr(pw, "_HAS_MIPMAPS_FLAG", True)
     img = rng.integers(0, 256, (16, 16, 3), dtype=np.uint8)
     parvo.warp_affine(img, np.eye(3)[:2], None, filter="trilinear")
     parvo.warp_perspective(img, HALF, (8, 8), filter="bilinear")  # uint8: sampled in place, no texture
@@ -635,15 +665,17 @@ def test_docstring_examples():
 
 
 def test_row_blocks_do_not_show(monkeypatch, rng):
+    # The numpy model samples block of rows by block of rows; the blocks do not show against the
+    # native path's whole frame.
     img = rng.integers(0, 256, (40, 50, 3), dtype=np.uint8)
     H = np.array([[0.35, 0.05, 4.0], [0.02, 0.5, 1.0], [2.5e-3, 1e-3, 1.0]])
     mx, my = homography_maps(np.linalg.inv(H), 23, 31)
     whole = [parvo.warp_perspective(img, H, (23, 31)), parvo.remap(img, mx, my),
              parvo.warp_affine(img, H[:2], (23, 31), filter="trilinear")]
-    monkeypatch.setattr(pw, "_BLOCK_PIXELS", 70)  # blocks of 2 rows, the last one short
+    monkeypatch.setattr(wref, "_BLOCK_PIXELS", 70)  # blocks of 2 rows, the last one short
     out = np.zeros((31, 23, 3), np.uint8).transpose(1, 0, 2)  # not C-contiguous: written through a copy
-    blocks = [parvo.warp_perspective(img, H, (23, 31), out=out), parvo.remap(img, mx, my),
-              parvo.warp_affine(img, H[:2], (23, 31), filter="trilinear")]
+    blocks = [wref.warp_perspective(img, H, (23, 31), out=out), wref.remap(img, mx, my),
+              wref.warp_affine(img, H[:2], (23, 31), filter="trilinear")]
     assert blocks[0] is out
     for a, b in zip(whole, blocks):
         assert np.abs(a.astype(int) - b).max() <= 1
@@ -653,7 +685,8 @@ def test_row_blocks_do_not_show(monkeypatch, rng):
     ("constant", [100, 100, 100, 55, 10, 15, 20, 30, 40, 70, 100, 100, 100]),
     ("edge", [10, 10, 10, 10, 10, 15, 20, 30, 40, 40, 40, 40, 40]),
     ("wrap", [20, 30, 40, 25, 10, 15, 20, 30, 40, 25, 10, 15, 20]),
-    ("reflect", [20, 15, 10, 10, 10, 15, 20, 30, 40, 40, 40, 30, 20]),
+    ("symmetric", [20, 15, 10, 10, 10, 15, 20, 30, 40, 40, 40, 30, 20]),
+    ("reflect", [40, 30, 20, 15, 10, 15, 20, 30, 40, 30, 20, 15, 10]),
 ])
 def test_border_modes_by_hand_through_the_matrix_path(border, expect):
     # x = col / 2 - 2 for col 0..12: source x = -2, -1.5, ..., 4 on the row 10 20 40.
@@ -730,13 +763,13 @@ def test_warps_of_a_texture_without_mipmaps(rng):
 # The Rust path (crates/parvo-core/src/warp.rs) against the numpy path
 # ---------------------------------------------------------------------------------------------
 
-def both_paths(monkeypatch, fn):
-    assert pw._HAS_NATIVE, "the extension lacks warp_projective / remap_encoded"
-    native = fn()
-    with monkeypatch.context() as m:
-        m.setattr(pw, "_USE_NATIVE", False)
-        reference = fn()
-    return native, reference
+def both_paths(name, *args, **kw):
+    """parvo.warp's function ``name`` and the numpy model's (tests/python/warp_reference.py); the
+    model writes into a copy of ``out``."""
+    native = getattr(parvo, name)(*args, **kw)
+    if isinstance(kw.get("out"), np.ndarray):
+        kw = dict(kw, out=kw["out"].copy())
+    return native, getattr(wref, name)(*args, **kw)
 
 
 def lsb_tol(a, coarse=False):
@@ -765,18 +798,18 @@ def test_native_path_equals_numpy_path(monkeypatch, rng, filter):
              (rng.random((48, 64, 3)).astype(np.float32), None),
              (rng.random((48, 64, 6)), None)]                             # float64, 6 channels: two textures
     for img, srgb in cases:
-        for border in ("constant", "edge", "wrap", "reflect"):
+        for border in ("constant", "edge", "wrap", "symmetric", "reflect"):
             kw = dict(filter=filter, border=border, cval=0.25 * (255 if img.dtype == np.uint8 else 1), srgb=srgb)
             tol = lsb_tol(img.astype(np.float32) if img.dtype == np.float64 else img, filter in ("ewa", "sat", "aniso"))
-            a, b = both_paths(monkeypatch, lambda: parvo.warp_perspective(img, H, (30, 40), **kw))
+            a, b = both_paths("warp_perspective", img, H, (30, 40), **kw)
             assert a.dtype == b.dtype == img.dtype and a.shape == b.shape
             assert np.abs(a.astype(np.float64) - b).max() <= tol, (img.dtype, border)
             A = H[:2] / H[2, 2]
-            a, b = both_paths(monkeypatch, lambda: parvo.warp_affine(img, A, (30, 40), inverse_map=True, **kw))
+            a, b = both_paths("warp_affine", img, A, (30, 40), inverse_map=True, **kw)
             assert np.abs(a.astype(np.float64) - b).max() <= tol, (img.dtype, border)
             mx, my = homography_maps(np.linalg.inv(H), 30, 40)
             mx[3, 4] = np.nan
-            a, b = both_paths(monkeypatch, lambda: parvo.remap(img, mx, my, **kw))
+            a, b = both_paths("remap", img, mx, my, **kw)
             assert np.abs(a.astype(np.float64) - b).max() <= tol, (img.dtype, border)
 
 
@@ -785,8 +818,8 @@ def test_native_path_out_arguments_and_horizon(monkeypatch, rng):
     M = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.1, 0.0, 1.0]])  # w <= 0 from column 10 on
     for out in (np.zeros((20, 20, 3), np.uint8), np.zeros((20, 20, 3), np.float32), np.zeros((20, 20, 3)),
                 np.zeros((20, 3, 20), np.uint8).transpose(0, 2, 1)):
-        a, b = both_paths(monkeypatch, lambda: parvo.warp_perspective(img, M, (20, 20), inverse_map=True, cval=(1, 2, 3),
-                                                                    out=out.copy() if out.flags.c_contiguous else out))
+        a, b = both_paths("warp_perspective", img, M, (20, 20), inverse_map=True, cval=(1, 2, 3),
+                          out=out.copy() if out.flags.c_contiguous else out)
         assert a.dtype == out.dtype
         assert np.abs(a.astype(np.float64) - b).max() <= (1 if out.dtype == np.uint8 else 0.51)
         np.testing.assert_allclose(a[:, 10:], np.broadcast_to([1, 2, 3], (20, 10, 3)), atol=1e-3)
@@ -896,7 +929,54 @@ def test_rho_max_compares_with_one_like_the_exact_maximum(rng):
         cases.append((rng.standard_normal((5000, 2)) * scale / w, rng.standard_normal((5000, 2)) * scale / h))
     for dx, dy in cases:
         dx, dy = dx.astype(np.float32), dy.astype(np.float32)
-        got, want = pw._rho_max(dx, dy, w, h), exact(dx, dy)
+        got, want = wref._rho_max(dx, dy, w, h), exact(dx, dy)
         assert (got > 1.0) == (want > 1.0), (got, want)
         # (a bound within sqrt(2) of the maximum where the comparison is already decided)
         assert want / math.sqrt(2) * (1 - 1e-6) <= got <= want * math.sqrt(2) * (1 + 1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# The sampler's parameters in the warps
+# ---------------------------------------------------------------------------------------------
+
+SAMPLER_CASES = [dict(max_aniso=2), dict(max_aniso=1), dict(probe_density=3.0), dict(lod_bias=1.5),
+                 dict(lod_bias=-0.75, min_lod=0.5), dict(max_lod=0.25), dict(min_lod=2.0, max_lod=2.0)]
+
+
+@pytest.mark.parametrize("filter", present("trilinear", "aniso", "aniso-ellipse", "ewa"))
+def test_sampler_parameters_reach_the_sampler(rng, filter):
+    # Each parameter gives what Texture.sample gives with it (the numpy model passes them to it),
+    # through all three functions; and each one changes the result of a minifying warp.
+    img = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    H = np.array([[0.45, 0.05, 3.013], [0.02, 0.6, 1.007], [2.5e-3, 1e-3, 1.0]])
+    mx, my = homography_maps(np.linalg.inv(H), 30, 40)
+    base = parvo.warp_perspective(img, H, (30, 40), filter=filter)
+    for sp in SAMPLER_CASES:
+        a, b = both_paths("warp_perspective", img, H, (30, 40), filter=filter, **sp)
+        assert np.abs(a.astype(int) - b).max() <= 1, sp
+        a, b = both_paths("warp_affine", img, H[:2] / H[2, 2], (30, 40), filter=filter, **sp)
+        assert np.abs(a.astype(int) - b).max() <= 1, sp
+        a, b = both_paths("remap", img, mx, my, filter=filter, **sp)
+        assert np.abs(a.astype(int) - b).max() <= 1, sp
+        if filter in ("trilinear", "aniso") and (sp.get("lod_bias", 0.0) > 0 or sp.get("min_lod", 0.0) >= 2):
+            # a coarser level than the footprint's: a visible change on noise
+            assert np.abs(parvo.warp_perspective(img, H, (30, 40), filter=filter, **sp).astype(int) - base).max() > 4, sp
+
+
+def test_sampler_parameters_are_checked_as_texture_sample_checks_them():
+    img = np.zeros((8, 8), np.float32)
+    A = np.eye(3)[:2]
+    m = np.zeros((4, 4))
+    for fn in (lambda **k: parvo.warp_affine(img, A, None, **k), lambda **k: parvo.warp_perspective(img, np.eye(3), None, **k),
+               lambda **k: parvo.remap(img, m, m, **k)):
+        for kw, err, msg in ((dict(max_aniso=0), ValueError, "max_aniso"), (dict(max_aniso=65), ValueError, "max_aniso"),
+                             (dict(max_aniso=2.0), TypeError, "max_aniso"), (dict(probe_density=4.5), ValueError,
+                             "probe_density"), (dict(spp=0), ValueError, "spp"), (dict(lod_bias=np.nan), ValueError,
+                             "lod_bias"), (dict(min_lod=2.0, max_lod=1.0), ValueError, "min_lod")):
+            with pytest.raises(err, match=msg):
+                fn(**kw)
+            with pytest.raises(err, match=msg):
+                parvo.Texture(img).sample(np.zeros((1, 2)), **kw)
+        assert issubclass(parvo.InvalidArgumentError, ValueError)
+        with pytest.raises(parvo.InvalidArgumentError):
+            fn(max_aniso=0)

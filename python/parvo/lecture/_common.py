@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 import parvo
+from parvo import _parvo
 
 if TYPE_CHECKING:  # matplotlib is imported lazily: it is an optional dependency
     from matplotlib.figure import Figure
@@ -264,9 +265,10 @@ def texel_grid(w: int, h: int, u0: float = 0.0, v0: float = 0.0, su: float = 1.0
 
 
 def srgb_encode(x: Any) -> npt.NDArray[np.float64]:
-    """Linear -> sRGB-encoded floats in [0, 1] (for matplotlib colours)."""
-    a = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
-    return np.where(a <= 0.0031308, 12.92 * a, 1.055 * np.power(a, 1 / 2.4) - 0.055)
+    """Linear -> sRGB-encoded floats in [0, 1] (for matplotlib colours): the core's
+    transfer function (parvo_core::srgb, clamped), through the extension."""
+    a = np.ascontiguousarray(np.asarray(x, dtype=np.float32))
+    return np.asarray(_parvo.srgb_encode(a), dtype=np.float64)
 
 
 def psnr(a: Any, b: Any, mask: Optional[npt.NDArray[np.bool_]] = None) -> float:
