@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 FILTERS: Tuple[str, ...]
 WRAPS: Tuple[str, ...]
+BORDERS: Tuple[str, ...]
 MAX_ANISO: int
 MAX_SPP: int
 PROBE_DENSITY_RANGE: Tuple[float, float]

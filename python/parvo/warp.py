@@ -70,13 +70,14 @@ def _pick_default_filter() -> str:
 #: build without it); see the module docstring for why not ``"ewa"``.
 DEFAULT_FILTER: str = _pick_default_filter()
 
-#: The numpy / scikit-image border names accepted by ``border``.
-BORDERS: Tuple[str, ...] = ("constant", "edge", "wrap", "symmetric", "reflect")
+#: The numpy / scikit-image border names accepted by ``border`` (the extension's).
+BORDERS: Tuple[str, ...] = tuple(_parvo.BORDERS)
 
 # Border name -> (the sampler's wrap mode, whether source points are reflected first).
 _BORDER_TO_WRAP: Dict[str, Tuple[str, bool]] = {
     "constant": ("clamp-to-border", False), "edge": ("clamp-to-edge", False), "wrap": ("repeat", False),
     "symmetric": ("mirrored-repeat", False), "reflect": ("mirrored-repeat", True)}
+assert set(_BORDER_TO_WRAP) == set(BORDERS), "parvo.warp and the extension disagree on the border names"
 
 #: Largest output, in pixels (rows x cols), the warp functions accept (the core's limit).
 MAX_OUTPUT_PIXELS: int = int(_parvo.MAX_OUTPUT_PIXELS)

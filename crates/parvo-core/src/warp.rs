@@ -26,6 +26,12 @@ const CHUNK: usize = 4096;
 /// Largest output accepted, in pixels.
 pub const MAX_OUTPUT_PIXELS: u64 = 1 << 28;
 
+/// The numpy / scikit-image border names (`numpy.pad`'s modes) the Python
+/// warps take besides the wrap modes: `constant` = clamp-to-border with cval,
+/// `edge` = clamp-to-edge, `wrap` = repeat, `symmetric` = mirrored-repeat,
+/// `reflect` = mirrored-repeat after [`reflect_coords`] (vocabulary.md).
+pub const BORDERS: [&str; 5] = ["constant", "edge", "wrap", "symmetric", "reflect"];
+
 /// What to compute: the map, the output size, the sampler and the fill value.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WarpParams {

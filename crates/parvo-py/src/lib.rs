@@ -893,6 +893,7 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RASTER_MAX_SPP", parvo_raster::shade::MAX_SPP)?;
     m.add("FILTERS", pyo3::types::PyTuple::new(m.py(), Filter::names())?)?;
     m.add("WRAPS", pyo3::types::PyTuple::new(m.py(), Wrap::names())?)?;
+    m.add("BORDERS", pyo3::types::PyTuple::new(m.py(), parvo_core::warp::BORDERS)?)?;
     m.add("MIP_FILTERS", pyo3::types::PyTuple::new(m.py(), PyramidFilter::ALL.iter().map(|p| p.name()))?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     raster::register(m)?;
