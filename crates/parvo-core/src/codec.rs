@@ -176,16 +176,22 @@ pub fn linear_to_srgb16(l: f32) -> u16 {
     (linear_to_srgb(l) as f64 * 65535.0 + 0.5).clamp(0.0, 65535.0) as u16
 }
 
-/// Linear [0,1] -> 8-bit unorm code, rounded to nearest (clamped first).
+/// Linear [0,1] -> 8-bit unorm code: round half up of x * 255, clipped;
+/// NaN -> 0.
 #[inline(always)]
 pub(crate) fn unorm8(x: f32) -> u8 {
-    (x * 255.0 + 0.5).clamp(0.0, 255.0) as u8
+    // f32::max drops NaN, so y is in 0..=255 and the unchecked cast is sound
+    // (the checked one does not vectorise).
+    let y = (x * 255.0 + 0.5).max(0.0).min(255.0);
+    unsafe { y.to_int_unchecked::<i32>() as u8 }
 }
 
-/// Linear [0,1] -> 16-bit unorm code, rounded to nearest.
+/// Linear [0,1] -> 16-bit unorm code (as [`unorm8`]).
 #[inline(always)]
 pub(crate) fn unorm16(x: f32) -> u16 {
-    (x * 65535.0 + 0.5).clamp(0.0, 65535.0) as u16
+    let y = (x * 65535.0 + 0.5).max(0.0).min(65535.0);
+    // In 0..=65535, never NaN (as unorm8).
+    unsafe { y.to_int_unchecked::<i32>() as u16 }
 }
 
 /// 8-bit unorm decode, the one table every path uses (so all agree to the bit).
