@@ -15,17 +15,8 @@ use rayon::prelude::*;
 impl Texture {
     /// lambda per sample (the lecture's D), with bias and clamps applied.
     pub fn lod(&self, duv_dx: &[[f32; 2]], duv_dy: &[[f32; 2]], params: &LodParams, out: &mut [f32]) -> Result<()> {
-        if duv_dx.len() != duv_dy.len() || out.len() != duv_dx.len() {
-            return Err(Error::arg("duv_dy", "duv_dx, duv_dy and the output must have the same length"));
-        }
         let (w, h) = (self.width() as f32, self.height() as f32);
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, o)| {
-            let base = ci * CHUNK;
-            for (k, e) in o.iter_mut().enumerate() {
-                *e = params.apply(lambda_base(duv_dx[base + k], duv_dy[base + k], w, h));
-            }
-        });
-        Ok(())
+        per_sample(duv_dx, duv_dy, out, |a, b| params.apply(lambda_base(a, b, w, h)))
     }
 
     /// The footprint ellipse of every sample: (major, minor) semi-axis
@@ -34,22 +25,11 @@ impl Texture {
     /// in texel space, written as [major, minor, dir_x, dir_y].
     /// See [`Axes`] for degenerate input.
     pub fn footprint_axes(&self, duv_dx: &[[f32; 2]], duv_dy: &[[f32; 2]], out: &mut [[f32; 4]]) -> Result<()> {
-        if duv_dx.len() != duv_dy.len() || out.len() != duv_dx.len() {
-            return Err(Error::arg("duv_dy", "duv_dx, duv_dy and the output must have the same length"));
-        }
         let (w, h) = (self.width() as f64, self.height() as f64);
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, o)| {
-            let base = ci * CHUNK;
-            for (k, e) in o.iter_mut().enumerate() {
-                let (a, b) = (duv_dx[base + k], duv_dy[base + k]);
-                let ax = Axes::of(
-                    [a[0] as f64 * w, a[1] as f64 * h],
-                    [b[0] as f64 * w, b[1] as f64 * h],
-                );
-                *e = [ax.major as f32, ax.minor as f32, ax.dir[0] as f32, ax.dir[1] as f32];
-            }
-        });
-        Ok(())
+        per_sample(duv_dx, duv_dy, out, |a, b| {
+            let ax = Axes::of([a[0] as f64 * w, a[1] as f64 * h], [b[0] as f64 * w, b[1] as f64 * h]);
+            [ax.major as f32, ax.minor as f32, ax.dir[0] as f32, ax.dir[1] as f32]
+        })
     }
 
     /// Sample every point of `uv`, writing `channels` linear floats per sample
@@ -239,4 +219,23 @@ impl Texture {
         }
         crate::reference::sample::<R>(self, sampler, uv, lod, out)
     }
+}
+
+/// `out[k] = f(duv_dx[k], duv_dy[k])` for every sample, in parallel blocks.
+fn per_sample<T: Send>(
+    duv_dx: &[[f32; 2]],
+    duv_dy: &[[f32; 2]],
+    out: &mut [T],
+    f: impl Fn([f32; 2], [f32; 2]) -> T + Sync,
+) -> Result<()> {
+    if duv_dx.len() != duv_dy.len() || out.len() != duv_dx.len() {
+        return Err(Error::arg("duv_dy", "duv_dx, duv_dy and the output must have the same length"));
+    }
+    out.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, o)| {
+        let base = ci * CHUNK;
+        for (k, e) in o.iter_mut().enumerate() {
+            *e = f(duv_dx[base + k], duv_dy[base + k]);
+        }
+    });
+    Ok(())
 }

@@ -38,6 +38,23 @@ pub enum Filter {
     Supersample,
 }
 
+named_enum!(Filter, "filter", {
+    Nearest => "nearest",
+    Bilinear => "bilinear",
+    Bicubic => "bicubic",
+    Bspline => "bspline",
+    Mitchell => "mitchell",
+    NearestMipNearest => "nearest-mip-nearest",
+    BilinearMipNearest => "bilinear-mip-nearest",
+    NearestMipLinear => "nearest-mip-linear",
+    Trilinear => "trilinear",
+    Aniso => "aniso",
+    AnisoEllipse => "aniso-ellipse",
+    Ewa => "ewa",
+    Sat => "sat",
+    Supersample => "supersample",
+});
+
 /// How texels are read inside one level (the GL filters and the cubics).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
@@ -80,46 +97,6 @@ pub enum Footprint {
 }
 
 impl Filter {
-    pub const ALL: [Filter; 14] = [
-        Filter::Nearest,
-        Filter::Bilinear,
-        Filter::Bicubic,
-        Filter::Bspline,
-        Filter::Mitchell,
-        Filter::NearestMipNearest,
-        Filter::BilinearMipNearest,
-        Filter::NearestMipLinear,
-        Filter::Trilinear,
-        Filter::Aniso,
-        Filter::AnisoEllipse,
-        Filter::Ewa,
-        Filter::Sat,
-        Filter::Supersample,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Filter::Nearest => "nearest",
-            Filter::Bilinear => "bilinear",
-            Filter::Bicubic => "bicubic",
-            Filter::Bspline => "bspline",
-            Filter::Mitchell => "mitchell",
-            Filter::NearestMipNearest => "nearest-mip-nearest",
-            Filter::BilinearMipNearest => "bilinear-mip-nearest",
-            Filter::NearestMipLinear => "nearest-mip-linear",
-            Filter::Trilinear => "trilinear",
-            Filter::Aniso => "aniso",
-            Filter::AnisoEllipse => "aniso-ellipse",
-            Filter::Ewa => "ewa",
-            Filter::Sat => "sat",
-            Filter::Supersample => "supersample",
-        }
-    }
-
-    pub fn names() -> Vec<&'static str> {
-        Self::ALL.iter().map(|f| f.name()).collect()
-    }
-
     /// Reconstruction inside a level; the magnification filter is the same one
     /// (nearest-mip-* magnify with NEAREST, the others with LINEAR), so GL's
     /// magnification threshold c is 0 for every named filter. The footprint
@@ -157,23 +134,6 @@ impl Filter {
             Filter::Aniso | Filter::AnisoEllipse | Filter::Ewa | Filter::Sat | Filter::Supersample => Footprint::Jacobian,
             _ => Footprint::Lambda,
         }
-    }
-}
-
-impl fmt::Display for Filter {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Filter {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::ALL
-            .iter()
-            .copied()
-            .find(|f| f.name() == s)
-            .ok_or_else(|| Error::UnknownName { kind: "filter", name: s.to_string(), accepted: Self::names() })
     }
 }
 

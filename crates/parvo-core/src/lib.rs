@@ -9,11 +9,13 @@
 //! in normalised units per pixel; filtering on linear values.
 //!
 //! Modules are layered; each imports only those listed before it
-//! (docs/ARCHITECTURE.md): `error`, `math`, `filter`, `wrap`, `lod`, `types`,
+//! (docs/ARCHITECTURE.md): `named`, `error`, `math`, `filter`, `wrap`, `lod`, `types`,
 //! `codec`, `footprint`, `texture`, `reference` (the scalar kernel: the spec),
 //! `simd`, `dispatch`, `warp`. Every public item has one path: the
 //! re-exports below, and the `srgb` and `warp` namespaces.
 
+#[macro_use]
+mod named;
 mod error;
 mod math;
 mod filter;
@@ -27,9 +29,10 @@ mod reference;
 mod simd;
 mod dispatch;
 pub mod warp;
-pub mod map_jacobian;
+#[cfg(test)]
+mod testutil;
 
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};
 pub use filter::{Filter, Footprint, MipMode, Reconstruction};
 pub use footprint::{strata, Axes};
 pub use lod::{choose_levels, fast_log2, lambda_base, LevelChoice, LodParams};

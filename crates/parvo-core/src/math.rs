@@ -1,40 +1,40 @@
 //! Numeric primitives shared by every layer: IEEE floor and ceil without
 //! libm calls (the baseline x86-64 target has no SSE4.1 `roundss`).
 
-/// floor(x) for f32, bit for bit IEEE floor (signed zeros, NaN, infinities
-/// included), without the libm call that the baseline x86-64 target makes
-/// for `f32::floor` (no SSE4.1 `roundss`).
-#[inline(always)]
-pub(crate) fn floor_f32(x: f32) -> f32 {
-    if x.abs() < 8388608.0 {
-        let i = x as i32 as f32;
-        let r = if i > x { i - 1.0 } else { i };
-        if r == 0.0 {
-            r.copysign(x)
-        } else {
-            r
+/// IEEE floor for one float type: `$big` is the smallest magnitude at which
+/// every value is an integer (2^23 for f32, 2^52 for f64), `$int` an integer
+/// type wide enough below it.
+macro_rules! ieee_floor {
+    ($(#[$doc:meta])* $name:ident, $t:ty, $int:ty, $big:expr) => {
+        $(#[$doc])*
+        #[inline(always)]
+        pub(crate) fn $name(x: $t) -> $t {
+            if x.abs() < $big {
+                let i = x as $int as $t;
+                let r = if i > x { i - 1.0 } else { i };
+                if r == 0.0 {
+                    r.copysign(x)
+                } else {
+                    r
+                }
+            } else {
+                // |x| >= $big is an integer already (or NaN / infinite).
+                x
+            }
         }
-    } else {
-        // |x| >= 2^23 is an integer already (or NaN / infinite).
-        x
-    }
+    };
 }
 
-/// floor(x) for f64 (see [`floor_f32`]).
-#[inline(always)]
-pub(crate) fn floor_f64(x: f64) -> f64 {
-    if x.abs() < 4503599627370496.0 {
-        let i = x as i64 as f64;
-        let r = if i > x { i - 1.0 } else { i };
-        if r == 0.0 {
-            r.copysign(x)
-        } else {
-            r
-        }
-    } else {
-        x
-    }
-}
+ieee_floor!(
+    /// floor(x) for f32, bit for bit IEEE floor (signed zeros, NaN, infinities
+    /// included), without the libm call that the baseline x86-64 target makes
+    /// for `f32::floor` (no SSE4.1 `roundss`).
+    floor_f32, f32, i32, 8388608.0
+);
+ieee_floor!(
+    /// floor(x) for f64 (see [`floor_f32`]).
+    floor_f64, f64, i64, 4503599627370496.0
+);
 
 /// ceil(x) for f64 (see [`floor_f32`]).
 #[inline(always)]

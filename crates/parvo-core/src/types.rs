@@ -139,24 +139,24 @@ impl std::ops::AddAssign for Stats {
 }
 
 impl Stats {
-    pub(crate) fn add(&mut self, o: &Stats) {
-        *self += *o;
+    fn per_sample(&self, count: u64) -> f64 {
+        count as f64 / self.samples.max(1) as f64
     }
     #[must_use]
     pub fn texel_reads_per_sample(&self) -> f64 {
-        self.texel_reads as f64 / self.samples.max(1) as f64
+        self.per_sample(self.texel_reads)
     }
     #[must_use]
     pub fn lerps_per_sample(&self) -> f64 {
-        self.lerps as f64 / self.samples.max(1) as f64
+        self.per_sample(self.lerps)
     }
     #[must_use]
     pub fn weights_per_sample(&self) -> f64 {
-        self.weights as f64 / self.samples.max(1) as f64
+        self.per_sample(self.weights)
     }
     #[must_use]
     pub fn probes_per_sample(&self) -> f64 {
-        self.probes as f64 / self.samples.max(1) as f64
+        self.per_sample(self.probes)
     }
 }
 
@@ -319,18 +319,14 @@ pub enum Backend {
     Avx512,
 }
 
+named_enum!(Backend, "backend", {
+    Auto => "auto",
+    Scalar => "scalar",
+    Avx2 => "avx2",
+    Avx512 => "avx512",
+});
+
 impl Backend {
-    pub const ALL: [Backend; 4] = [Backend::Auto, Backend::Scalar, Backend::Avx2, Backend::Avx512];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Backend::Auto => "auto",
-            Backend::Scalar => "scalar",
-            Backend::Avx2 => "avx2",
-            Backend::Avx512 => "avx512",
-        }
-    }
-
     /// The backend named by the environment variable `PARVO_BACKEND`
     /// (`auto`, `scalar`, `avx2`, `avx512`, any case), if it is set to a known
     /// name. For the programs that read it once at start-up.
@@ -338,23 +334,6 @@ impl Backend {
     pub fn from_env() -> Option<Backend> {
         let v = std::env::var("PARVO_BACKEND").ok()?;
         v.trim().to_ascii_lowercase().parse().ok()
-    }
-}
-
-impl std::fmt::Display for Backend {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Backend {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::ALL.iter().copied().find(|b| b.name() == s).ok_or_else(|| Error::UnknownName {
-            kind: "backend",
-            name: s.to_string(),
-            accepted: Self::ALL.iter().map(|b| b.name()).collect(),
-        })
     }
 }
 

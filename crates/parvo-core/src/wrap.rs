@@ -15,27 +15,18 @@ pub enum Wrap {
     MirrorClampToEdge,
 }
 
+named_enum!(Wrap, "wrap mode", {
+    Repeat => "repeat",
+    MirroredRepeat => "mirrored-repeat",
+    ClampToEdge => "clamp-to-edge",
+    ClampToBorder => "clamp-to-border",
+    MirrorClampToEdge => "mirror-clamp-to-edge",
+});
+
 /// Sentinel returned by [`Wrap::index`] for a texel that is the border colour.
 pub const BORDER: i32 = -1;
 
 impl Wrap {
-    pub const ALL: [Wrap; 5] =
-        [Wrap::Repeat, Wrap::MirroredRepeat, Wrap::ClampToEdge, Wrap::ClampToBorder, Wrap::MirrorClampToEdge];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Wrap::Repeat => "repeat",
-            Wrap::MirroredRepeat => "mirrored-repeat",
-            Wrap::ClampToEdge => "clamp-to-edge",
-            Wrap::ClampToBorder => "clamp-to-border",
-            Wrap::MirrorClampToEdge => "mirror-clamp-to-edge",
-        }
-    }
-
-    pub fn names() -> Vec<&'static str> {
-        Self::ALL.iter().map(|w| w.name()).collect()
-    }
-
     /// Wrap integer texel index `i` into [0, size), or [`BORDER`].
     /// Vulkan: repeat = i mod size; mirrored repeat = (size-1) - mirror((i mod 2size) - size);
     /// mirror clamp = clamp(mirror(i), 0, size-1), with mirror(a) = a if a >= 0 else -(1+a).
@@ -77,23 +68,6 @@ fn mirror(a: i32) -> i32 {
         a
     } else {
         -(1 + a)
-    }
-}
-
-impl fmt::Display for Wrap {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Wrap {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::ALL
-            .iter()
-            .copied()
-            .find(|w| w.name() == s)
-            .ok_or_else(|| Error::UnknownName { kind: "wrap mode", name: s.to_string(), accepted: Self::names() })
     }
 }
 

@@ -105,7 +105,7 @@ pub(crate) fn error(py: Python<'_>, c: Class, msg: String, arg: Option<&str>) ->
 
 /// A parvo_core error as its class (InvalidArgumentError, UnknownNameError, TooLargeError).
 pub(crate) fn core_error(e: parvo_core::Error) -> PyErr {
-    use parvo_core::error::ErrorKind;
+    use parvo_core::ErrorKind;
     let c = match e.kind() {
         ErrorKind::UnknownName => Class::UnknownName,
         ErrorKind::TooLarge => Class::TooLarge,

@@ -35,10 +35,10 @@ fn arg_err(msg: impl Into<String>) -> PyErr {
 /// `scalar`, `avx2`, `avx512`; case and surrounding blanks ignored) read once,
 /// at the first call; unset or an unknown name is `auto`, as the core's
 /// `Backend::from_env` takes it.
-fn backend() -> Backend {
+pub(crate) fn backend() -> Backend {
     static B: std::sync::OnceLock<Backend> = std::sync::OnceLock::new();
     *B.get_or_init(|| {
-        std::env::var("PARVO_BACKEND").ok().and_then(|v| v.trim().to_ascii_lowercase().parse().ok()).unwrap_or_default()
+        Backend::from_env().unwrap_or_default()
     })
 }
 
@@ -706,7 +706,7 @@ fn map_slices<'a, T: numpy::Element>(
     Ok((x, y, a.shape()[0], a.shape()[1]))
 }
 
-fn jacobian_of<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
+fn jacobian_of<'py, T: numpy::Element + parvo_core::warp::Real>(
     py: Python<'py>,
     a: &PyReadonlyArray2<'py, T>,
     b: &PyReadonlyArray2<'py, T>,
@@ -719,7 +719,7 @@ fn jacobian_of<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
     {
         let mut rw = arr.readwrite();
         let out = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
-        guarded(py, || parvo_core::map_jacobian::map_jacobian(x, y, rows, cols, out))?.map_err(core_err)?;
+        guarded(py, || parvo_core::warp::map_jacobian(x, y, rows, cols, out))?.map_err(core_err)?;
     }
     Ok(arr.into_any())
 }
@@ -810,7 +810,7 @@ fn remap_coords<'py>(
     derivatives: bool,
     jacobian: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<RemapCoordsOut<'py>> {
-    fn run<'py, T: numpy::Element + parvo_core::map_jacobian::Real>(
+    fn run<'py, T: numpy::Element + parvo_core::warp::Real>(
         py: Python<'py>,
         a: &PyReadonlyArray2<'py, T>,
         b: &PyReadonlyArray2<'py, T>,
@@ -838,7 +838,7 @@ fn remap_coords<'py>(
                 }
                 None => None,
             };
-            use parvo_core::map_jacobian::{remap_coords, remap_coords_jacobian as with_jac};
+            use parvo_core::warp::{remap_coords, remap_coords_jacobian as with_jac};
             let r = match (pd, &jac) {
                 (Some((p, q)), Some(Jacobian::F32(j))) => {
                     let j = j.as_slice().map_err(|_| arg_err("jacobian: must be C-contiguous"))?;

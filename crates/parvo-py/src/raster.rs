@@ -349,6 +349,7 @@ fn render_frame<'py>(
         legend,
         seed,
         band_rows: 0,
+        backend: crate::backend(),
     };
     let s = &scene.inner;
     let r = guarded(py, || render_scene(s, cam.as_ref(), width, height, &opts, None))?.map_err(core_err)?;
@@ -379,7 +380,13 @@ fn render_frame<'py>(
 #[pyo3(signature = (scene, width, height, filter, repeats, mode="texture"))]
 fn _bench_render(py: Python<'_>, scene: PyRef<'_, SceneCore>, width: u32, height: u32, filter: &str, repeats: usize, mode: &str) -> PyResult<f64> {
     check_size(width, height)?;
-    let opts = RenderOptions { filter: Some(parse::<Filter>(filter)?), mode: parse::<Mode>(mode)?, legend: false, ..Default::default() };
+    let opts = RenderOptions {
+        filter: Some(parse::<Filter>(filter)?),
+        mode: parse::<Mode>(mode)?,
+        legend: false,
+        backend: crate::backend(),
+        ..Default::default()
+    };
     let s = &scene.inner;
     let r = guarded(py, || -> parvo_core::Result<f64> {
         let mut t = Vec::new();

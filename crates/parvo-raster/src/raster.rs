@@ -52,6 +52,7 @@
 //! perspective) from the pixel to its quad partner**, and zero under
 //! orthographic projection. The tests check this identity.
 
+use parvo_core::named_enum;
 use crate::camera::{Camera, ClipVertex, View};
 use crate::gbuffer::{GBand, GBuffer, NO_ID};
 use crate::scene::Scene;
@@ -85,40 +86,11 @@ pub enum Derivatives {
     Analytic,
 }
 
-impl Derivatives {
-    pub const ALL: [Derivatives; 3] = [Derivatives::Quad, Derivatives::QuadCoarse, Derivatives::Analytic];
-    pub fn name(self) -> &'static str {
-        match self {
-            Derivatives::Quad => "quad",
-            Derivatives::QuadCoarse => "quad-coarse",
-            Derivatives::Analytic => "analytic",
-        }
-    }
-    pub fn names() -> Vec<&'static str> {
-        Self::ALL.iter().map(|d| d.name()).collect()
-    }
-}
-
-impl fmt::Display for Derivatives {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Derivatives {
-    type Err = Error;
-    /// The names of [`Derivatives::names`], and `quad-fine` for `quad`.
-    fn from_str(s: &str) -> Result<Self> {
-        if s == "quad-fine" {
-            return Ok(Derivatives::Quad);
-        }
-        Self::ALL.iter().copied().find(|d| d.name() == s).ok_or_else(|| Error::UnknownName {
-            kind: "derivatives",
-            name: s.to_string(),
-            accepted: Self::names(),
-        })
-    }
-}
+named_enum!(Derivatives, "derivatives", {
+    Quad => "quad",
+    QuadCoarse => "quad-coarse",
+    Analytic => "analytic",
+}, aliases { "quad-fine" => Quad });
 
 /// Which faces are culled (only for materials that are not double-sided).
 /// Front faces are counter-clockwise as seen on screen (GL's default).
@@ -130,36 +102,11 @@ pub enum Cull {
     Front,
 }
 
-impl Cull {
-    pub const ALL: [Cull; 3] = [Cull::None, Cull::Back, Cull::Front];
-    pub fn name(self) -> &'static str {
-        match self {
-            Cull::None => "none",
-            Cull::Back => "back",
-            Cull::Front => "front",
-        }
-    }
-    pub fn names() -> Vec<&'static str> {
-        Self::ALL.iter().map(|d| d.name()).collect()
-    }
-}
-
-impl fmt::Display for Cull {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Cull {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::ALL.iter().copied().find(|d| d.name() == s).ok_or_else(|| Error::UnknownName {
-            kind: "cull",
-            name: s.to_string(),
-            accepted: Self::names(),
-        })
-    }
-}
+named_enum!(Cull, "cull", {
+    None => "none",
+    Back => "back",
+    Front => "front",
+});
 
 /// Rasterizer settings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

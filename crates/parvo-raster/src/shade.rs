@@ -22,6 +22,7 @@
 //! Visualisation colours are defined as 8-bit sRGB and stored decoded, so an
 //! sRGB-encoded output shows exactly those codes.
 
+use parvo_core::named_enum;
 use crate::camera::Camera;
 use crate::font;
 use crate::gbuffer::{BandStore, GBand, NO_ID};
@@ -46,21 +47,16 @@ pub enum Mode {
     Cost,
 }
 
+named_enum!(Mode, "mode", {
+    Texture => "texture",
+    Uv => "uv",
+    Lod => "lod",
+    Levels => "levels",
+    Aniso => "aniso",
+    Cost => "cost",
+});
+
 impl Mode {
-    pub const ALL: [Mode; 6] = [Mode::Texture, Mode::Uv, Mode::Lod, Mode::Levels, Mode::Aniso, Mode::Cost];
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Texture => "texture",
-            Mode::Uv => "uv",
-            Mode::Lod => "lod",
-            Mode::Levels => "levels",
-            Mode::Aniso => "aniso",
-            Mode::Cost => "cost",
-        }
-    }
-    pub fn names() -> Vec<&'static str> {
-        Self::ALL.iter().map(|m| m.name()).collect()
-    }
     /// Whether the picture depends on the filter (the others show geometry or
     /// level-of-detail quantities only).
     pub fn uses_filter(self) -> bool {
@@ -69,23 +65,6 @@ impl Mode {
     /// Whether the mode can be supersampled (`spp` > 1).
     pub fn supersamples(self) -> bool {
         matches!(self, Mode::Texture | Mode::Uv)
-    }
-}
-
-impl fmt::Display for Mode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Mode {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::ALL.iter().copied().find(|m| m.name() == s).ok_or_else(|| Error::UnknownName {
-            kind: "mode",
-            name: s.to_string(),
-            accepted: Self::names(),
-        })
     }
 }
 

@@ -8,17 +8,9 @@ use parvo_raster::{
 };
 use std::sync::Arc;
 
-/// An orthographic camera with one world unit per pixel: screen (sx, sy) is
-/// world (sx - W/2, H/2 - sy), seen from +z.
-fn screen_camera(_w: u32, h: u32) -> Camera {
-    Camera {
-        eye: [0.0, 0.0, 10.0],
-        target: [0.0, 0.0, 0.0],
-        up: [0.0, 1.0, 0.0],
-        projection: Projection::Orthographic { height: h as f64 },
-        near: 0.01,
-    }
-}
+mod common;
+use common::screen_camera;
+
 
 fn world(w: u32, h: u32, sx: f64, sy: f64, z: f64) -> [f64; 3] {
     [sx - w as f64 / 2.0, h as f64 / 2.0 - sy, z]
@@ -72,7 +64,7 @@ impl Rng {
 #[test]
 fn full_screen_quad_covers_every_pixel_once() {
     for &(w, h) in &[(1u32, 1u32), (7, 5), (64, 48), (33, 17), (640, 3)] {
-        let cam = screen_camera(w, h);
+        let cam = screen_camera(h);
         let (wf, hf) = (w as f64, h as f64);
         let pts = [[0.0, 0.0], [wf, 0.0], [wf, hf], [0.0, hf]];
         let s = scene_of(vec![screen_mesh(w, h, &pts, &[[0, 3, 2], [0, 2, 1]], 0.0)], cam);
@@ -91,7 +83,7 @@ fn shared_edges_are_covered_exactly_once() {
     // A jittered grid larger than the screen, some vertices exactly on pixel
     // centres and on pixel-centre rows/columns, both diagonals.
     let (w, h) = (97u32, 61u32);
-    let cam = screen_camera(w, h);
+    let cam = screen_camera(h);
     for seed in 0..6u64 {
         let mut rng = Rng(seed * 7919 + 1);
         let (nx, ny) = (13usize, 9usize);
@@ -141,7 +133,7 @@ fn shared_edges_are_covered_exactly_once() {
 #[test]
 fn fan_of_thin_triangles_is_watertight() {
     let (w, h) = (80u32, 80u32);
-    let cam = screen_camera(w, h);
+    let cam = screen_camera(h);
     let n = 97;
     let c0 = [40.5, 40.5];
     let mut pts = vec![c0];
@@ -157,7 +149,7 @@ fn fan_of_thin_triangles_is_watertight() {
 #[test]
 fn huge_triangles_beyond_the_guard_band() {
     let (w, h) = (50u32, 30u32);
-    let cam = screen_camera(w, h);
+    let cam = screen_camera(h);
     let b = 3.0e7;
     let pts = [[-b, -b], [b, -b], [b, b], [-b, b]];
     let s = scene_of(vec![screen_mesh(w, h, &pts, &[[0, 3, 2], [0, 2, 1]], 0.0)], cam);
@@ -301,7 +293,7 @@ fn depth_order_and_interpenetration() {
 #[test]
 fn back_face_culling_and_double_sided_materials() {
     let (w, h) = (16u32, 16u32);
-    let cam = screen_camera(w, h);
+    let cam = screen_camera(h);
     // Counter-clockwise on screen as the viewer sees it (y up): (2,14) -> (14,14) -> (8,2) in screen y-down coords.
     let ccw = screen_mesh(w, h, &[[2.0, 14.0], [14.0, 14.0], [8.0, 2.0]], &[[0, 1, 2]], 0.0);
     let mut cw = ccw.clone();
@@ -474,7 +466,7 @@ fn quad_derivatives_are_analytic_times_the_depth_ratio() {
 #[test]
 fn orthographic_quad_derivatives_are_exact() {
     let (w, h) = (32u32, 24u32);
-    let cam = screen_camera(w, h);
+    let cam = screen_camera(h);
     let (wf, hf) = (w as f64, h as f64);
     let pts = [[0.0, 0.0], [wf, 0.0], [wf, hf], [0.0, hf]];
     let s = scene_of(vec![screen_mesh(w, h, &pts, &[[0, 3, 2], [0, 2, 1]], 0.0)], cam);
@@ -507,7 +499,7 @@ fn bands_and_threads_do_not_change_the_result() {
 #[test]
 fn materials_textures_and_ids() {
     let (w, h) = (20u32, 10u32);
-    let cam = screen_camera(w, h);
+    let cam = screen_camera(h);
     let left = screen_mesh(w, h, &[[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]], &[[0, 3, 2], [0, 2, 1]], 0.0);
     let mut right = screen_mesh(w, h, &[[10.0, 0.0], [20.0, 0.0], [20.0, 10.0], [10.0, 10.0]], &[[0, 3, 2], [0, 2, 1]], 0.0);
     right.material = 1;

@@ -9,15 +9,9 @@ use parvo_raster::{
 };
 use std::sync::Arc;
 
-fn screen_camera(h: u32) -> Camera {
-    Camera {
-        eye: [0.0, 0.0, 10.0],
-        target: [0.0, 0.0, 0.0],
-        up: [0.0, 1.0, 0.0],
-        projection: Projection::Orthographic { height: h as f64 },
-        near: 0.01,
-    }
-}
+mod common;
+use common::screen_camera;
+
 
 /// A screen-aligned quad [x0, x1] x [y0, y1] (screen pixels, orthographic
 /// camera, one world unit per pixel) with uv = (a x + b y + c, d x + e y + f).

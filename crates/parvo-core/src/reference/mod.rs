@@ -378,7 +378,7 @@ fn run<F: Fetch, R: Recorder>(
         .reduce(
             || (Stats::default(), R::default()),
             |mut a, b| {
-                a.0.add(&b.0);
+                a.0 += b.0;
                 a.1.merge_from(b.1);
                 a
             },

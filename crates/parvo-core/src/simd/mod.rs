@@ -27,7 +27,7 @@
 //! | GL filters                           | RGB16, RGBA16, grey 16 (linear, sRGB)     | yes  | yes     |
 //! | GL filters                           | RGB, RGBA, grey float                     | yes  | yes     |
 //! | aniso (trilinear probes; derivatives) | every format above                       | yes  | yes     |
-//! | in-place uint8 bilinear warp (`direct`) | grey, RGB, RGBA 8-bit where they lie   | no   | VBMI only |
+//! | in-place uint8 bilinear warp (`warp::inplace`) | grey, RGB, RGBA 8-bit where they lie   | no   | VBMI only |
 
 #![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 
@@ -44,15 +44,9 @@ use rayon::prelude::*;
 #[cfg(target_arch = "x86_64")]
 mod aniso;
 #[cfg(target_arch = "x86_64")]
-mod direct;
+pub(crate) mod kernel;
 #[cfg(target_arch = "x86_64")]
-mod kernel;
-#[cfg(target_arch = "x86_64")]
-mod lanes;
-#[cfg(target_arch = "x86_64")]
-pub(crate) mod warp512;
-#[cfg(target_arch = "x86_64")]
-pub(crate) use direct::{direct_supported, remap_bilinear_direct, warp_bilinear_direct, Direct};
+pub(crate) mod lanes;
 
 /// Tests only: make the AVX-512 kernel decode sRGB by table gathers even
 /// where the CPU has VBMI, so that both of its sRGB paths are checked.
@@ -160,7 +154,7 @@ pub(crate) fn run(
         .reduce(
             || (Stats::default(), None),
             |mut a, b| {
-                a.0.add(&b.0);
+                a.0 += b.0;
                 a.1 = match (a.1, b.1) {
                     (Some(mut x), Some(y)) => {
                         x.merge(&y);
@@ -175,7 +169,7 @@ pub(crate) fn run(
 
 /// The AVX-512 kernel decodes 8-bit sRGB by VBMI byte permutes.
 #[cfg(target_arch = "x86_64")]
-fn vbmi() -> bool {
+pub(crate) fn vbmi() -> bool {
     is_x86_feature_detected!("avx512vbmi") && !NO_VBMI.load(std::sync::atomic::Ordering::Relaxed)
 }
 

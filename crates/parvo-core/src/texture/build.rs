@@ -438,15 +438,7 @@ mod tests {
     }
 
     fn noise(n: usize, seed: u32) -> Vec<u8> {
-        let mut x = seed | 1;
-        (0..n)
-            .map(|_| {
-                x ^= x << 13;
-                x ^= x >> 17;
-                x ^= x << 5;
-                (x >> 24) as u8
-            })
-            .collect()
+        crate::testutil::noise(n, seed | 1)
     }
 
     /// Builds with the SIMD pyramid kernels capped (0 best, 1 scalar, 2 AVX2 at

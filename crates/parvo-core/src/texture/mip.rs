@@ -32,33 +32,11 @@ pub enum PyramidFilter {
     Lanczos3,
 }
 
-impl PyramidFilter {
-    pub const ALL: [PyramidFilter; 3] = [PyramidFilter::Box, PyramidFilter::Kaiser, PyramidFilter::Lanczos3];
-    pub fn name(self) -> &'static str {
-        match self {
-            PyramidFilter::Box => "box",
-            PyramidFilter::Kaiser => "kaiser",
-            PyramidFilter::Lanczos3 => "lanczos3",
-        }
-    }
-}
-
-impl fmt::Display for PyramidFilter {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for PyramidFilter {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Self::ALL.iter().copied().find(|p| p.name() == s).ok_or_else(|| Error::UnknownName {
-            kind: "mip filter",
-            name: s.to_string(),
-            accepted: Self::ALL.iter().map(|p| p.name()).collect(),
-        })
-    }
-}
+named_enum!(PyramidFilter, "mip filter", {
+    Box => "box",
+    Kaiser => "kaiser",
+    Lanczos3 => "lanczos3",
+});
 
 /// One output sample of a 1-D resampling: weights for inputs start, start+1, ...
 #[derive(Debug, Clone, PartialEq)]

@@ -19,6 +19,14 @@ use crate::texture::{colour_channels, Texture};
 use crate::Filter;
 use rayon::prelude::*;
 
+#[cfg(target_arch = "x86_64")]
+mod inplace;
+mod jacobian;
+#[cfg(target_arch = "x86_64")]
+mod simd512;
+
+pub use jacobian::{map_jacobian, remap_coords, remap_coords_jacobian, Real, RemapCoords};
+
 /// Output pixels per parallel task (and per call of the batch sampler): the
 /// coordinates, derivatives and the float result of a task stay in L2.
 const CHUNK: usize = 4096;
@@ -166,9 +174,9 @@ impl NormMap {
     /// AVX-512 instance where the CPU has one.
     fn row(&self, row: f64, col0: usize, uv: &mut [[f32; 2]], dx: &mut [[f32; 2]], dy: &mut [[f32; 2]]) -> usize {
         #[cfg(target_arch = "x86_64")]
-        if crate::simd::warp512::supported() {
+        if simd512::supported() {
             // SAFETY: the CPU has the features `supported` checks.
-            let (bad, done) = unsafe { crate::simd::warp512::row_coords(&self.n, self.side, row, col0, uv, dx, dy) };
+            let (bad, done) = unsafe { simd512::row_coords(&self.n, self.side, row, col0, uv, dx, dy) };
             let (dx, dy) = if dx.is_empty() { (dx, dy) } else { (&mut dx[done..], &mut dy[done..]) };
             return bad + self.row_impl(row, col0 + done, &mut uv[done..], dx, dy);
         }
@@ -225,9 +233,10 @@ pub fn map_point(m: &[[f64; 3]; 3], col: f64, row: f64) -> Option<[f64; 2]> {
     (x.is_finite() && y.is_finite()).then_some([x, y])
 }
 
+#[cfg(test)]
 /// The Jacobian of the map at (col, row) in pixels per pixel:
 /// `J[i][j]` = d(source_i)/d(output_j), source = (x, y), output = (col, row).
-pub fn map_jacobian(m: &[[f64; 3]; 3], col: f64, row: f64) -> Option<[[f64; 2]; 2]> {
+pub(crate) fn homography_jacobian(m: &[[f64; 3]; 3], col: f64, row: f64) -> Option<[[f64; 2]; 2]> {
     let [x, y] = map_point(m, col, row)?;
     let w = m[2][0] * col + m[2][1] * row + m[2][2];
     Some([
@@ -324,7 +333,7 @@ fn sample_block(
     };
     let mut st = tex.sample_with(&f.sampler, uv, lod, lin, f.backend)?;
     if let (true, Filter::Ewa, Some((dx, dy))) = (f.ewa_magnify_bilinear && f.derivatives, f.sampler.filter, d) {
-        st.add(&blend_bilinear(tex, f, uv, dx, dy, aux, lin)?);
+        st += blend_bilinear(tex, f, uv, dx, dy, aux, lin)?;
     }
     // (`bad` is empty when no pixel of the block needs cval.)
     for (px, &b) in lin.chunks_exact_mut(c).zip(bad) {
@@ -349,7 +358,7 @@ fn encode_f32(o: &mut [f32], c: usize, colour: usize, scale: f32) {
 fn encode_u8(o: &mut [u8], lin: &[f32], c: usize, colour: usize) {
     let t = srgb::srgb8_encoder();
     #[cfg(target_arch = "x86_64")]
-    if colour > 0 && crate::simd::warp512::encode_supported() {
+    if colour > 0 && simd512::encode_supported() {
         // Alpha is the last of 2 or 4 channels: which of 16 consecutive values are alpha.
         let alpha = match c {
             2 => 0xaaaa,
@@ -360,7 +369,7 @@ fn encode_u8(o: &mut [u8], lin: &[f32], c: usize, colour: usize) {
         let step = if c == 3 { 48 } else { 16 };
         let done = lin.len() / step * step;
         // SAFETY: the CPU has the features `encode_supported` checks.
-        unsafe { crate::simd::warp512::encode_u8(&mut o[..done], &lin[..done], alpha, t) };
+        unsafe { simd512::encode_u8(&mut o[..done], &lin[..done], alpha, t) };
         return encode_u8_scalar(&mut o[done..], &lin[done..], c, colour, t);
     }
     encode_u8_scalar(o, lin, c, colour, t)
@@ -399,7 +408,7 @@ fn encode_u16(o: &mut [u16], lin: &[f32], c: usize, colour: usize) {
 
 fn sum(a: Result<Stats>, b: Result<Stats>) -> Result<Stats> {
     let (mut a, b) = (a?, b?);
-    a.add(&b);
+    a += b;
     Ok(a)
 }
 
@@ -527,7 +536,7 @@ pub fn warp_bilinear_u8(
             .par_chunks_mut(CHUNK * d.channels)
             .enumerate()
             // SAFETY: `direct_image` checked the CPU and the buffer's length.
-            .map(|(ci, o)| unsafe { crate::simd::warp_bilinear_direct(&d, &nm.n, nm.side, cols, ci * CHUNK, o) })
+            .map(|(ci, o)| unsafe { inplace::warp_bilinear_direct(&d, &nm.n, nm.side, cols, ci * CHUNK, o) })
             .sum();
         return Ok(direct_stats(p.rows as u64 * p.cols as u64, fin));
     }
@@ -551,14 +560,14 @@ fn direct_image<'a>(
     srgb: bool,
     sampler: &Sampler,
     cval: [f32; 4],
-) -> Result<Option<crate::simd::Direct<'a>>> {
+) -> Result<Option<inplace::Direct<'a>>> {
     let taken = channels == 3 || channels == 4 || (channels == 1 && data.len() >= 4);
-    if !taken || !crate::simd::direct_supported() {
+    if !taken || !inplace::direct_supported() {
         return Ok(None);
     }
     crate::texture::check_shape(width, height, channels, data.len(), &level0_only(srgb).limits)?;
     sampler.validate()?;
-    Ok(Some(crate::simd::Direct {
+    Ok(Some(inplace::Direct {
         data,
         width,
         height,
@@ -616,7 +625,7 @@ pub fn remap_bilinear_u8(
             .par_chunks_mut(CHUNK * c)
             .zip(uv.par_chunks(CHUNK))
             // SAFETY: `direct_image` checked the CPU and the buffer's length; the chunks pair up.
-            .map(|(o, u)| unsafe { crate::simd::remap_bilinear_direct(&d, u, o) })
+            .map(|(o, u)| unsafe { inplace::remap_bilinear_direct(&d, u, o) })
             .sum();
         return Ok(direct_stats(uv.len() as u64, fin));
     }
@@ -734,7 +743,7 @@ mod tests {
     fn jacobian_equals_finite_differences() {
         let m = homography();
         for &(c, r) in &[(0.0, 0.0), (17.3, 4.5), (120.0, 80.0), (3.0, 250.0)] {
-            let j = map_jacobian(&m, c, r).unwrap();
+            let j = homography_jacobian(&m, c, r).unwrap();
             let h = 1e-4;
             let fd = |dc: f64, dr: f64| {
                 let a = map_point(&m, c + dc * h, r + dr * h).unwrap();
@@ -757,7 +766,7 @@ mod tests {
         for &(c, r) in &[(0.0, 0.0), (10.0, 31.0), (63.0, 47.0)] {
             let (uv, dx, dy) = nm.at(c, r).unwrap();
             let p = map_point(&m, c, r).unwrap();
-            let j = map_jacobian(&m, c, r).unwrap();
+            let j = homography_jacobian(&m, c, r).unwrap();
             assert!((uv[0] as f64 - (p[0] + 0.5) / w as f64).abs() < 1e-6);
             assert!((uv[1] as f64 - (p[1] + 0.5) / h as f64).abs() < 1e-6);
             for (d, k) in [(dx, 0), (dy, 1)] {
@@ -775,7 +784,7 @@ mod tests {
         let m = [[1.3, 0.2, 4.0], [-0.1, 0.9, 2.0], [0.02, 0.001, -0.813]];
         let nm = NormMap::new(&m, 97, 61, 1.0);
         #[cfg(target_arch = "x86_64")]
-        eprintln!("avx512 row: {}", crate::simd::warp512::supported());
+        eprintln!("avx512 row: {}", simd512::supported());
         for &(col0, len) in &[(0usize, 103usize), (5, 7), (33, 17), (0, 8)] {
             for derivs in [true, false] {
                 let mut uv = vec![[0.0f32; 2]; len];
@@ -821,17 +830,7 @@ mod tests {
         }
     }
 
-    fn noise(n: usize, seed: u32) -> Vec<u8> {
-        let mut x = seed;
-        (0..n)
-            .map(|_| {
-                x ^= x << 13;
-                x ^= x >> 17;
-                x ^= x << 5;
-                (x >> 24) as u8
-            })
-            .collect()
-    }
+    use crate::testutil::noise;
 
     fn opts(cval: [f32; 4], ewa_magnify_bilinear: bool) -> RemapOptions {
         RemapOptions { cval, ewa_magnify_bilinear, reflect: false, backend: Backend::Auto }
@@ -930,7 +929,7 @@ mod tests {
     #[test]
     fn in_place_bilinear_equals_the_texture_path() {
         #[cfg(target_arch = "x86_64")]
-        eprintln!("direct kernel: {}", crate::simd::direct_supported());
+        eprintln!("direct kernel: {}", inplace::direct_supported());
         let (w, h) = (37u32, 23u32);
         let maps = [
             // A perspective whose horizon crosses the frame (w = 0 near col 41).
@@ -989,7 +988,7 @@ mod tests {
     #[cfg(all(target_os = "linux", target_arch = "x86_64"))]
     #[test]
     fn in_place_reads_stay_inside_the_image() {
-        if !crate::simd::direct_supported() {
+        if !inplace::direct_supported() {
             return;
         }
         const PAGE: usize = 4096;
@@ -1140,7 +1139,7 @@ mod tests {
         }
         vals.extend([f32::NAN, -1.0, -0.0, 1.0, 1.5, f32::INFINITY, f32::NEG_INFINITY, 0.5 / 255.0, 1e-30]);
         #[cfg(target_arch = "x86_64")]
-        eprintln!("avx512 encoder: {}", crate::simd::warp512::encode_supported());
+        eprintln!("avx512 encoder: {}", simd512::encode_supported());
         for c in 1..=4usize {
             let colour = colour_channels(c as u32) as usize;
             for srgb in [true, false] {

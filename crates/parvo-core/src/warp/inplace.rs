@@ -5,9 +5,13 @@
 // Channel loops index several per-channel arrays in step.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernel::{self, nch, Lv, Sp, GREY8, K, LINEAR, RGB8, RGBA8, SRGB_VBMI};
-use super::lanes::avx512::{self, Avx512};
-use super::{srgb, LodParams, MipMode, Plan, Scalar, Wrap};
+use crate::codec as srgb;
+use crate::filter::MipMode;
+use crate::lod::LodParams;
+use crate::simd::kernel::{self, nch, Lv, Sp, GREY8, K, LINEAR, RGB8, RGBA8, SRGB_VBMI};
+use crate::simd::lanes::avx512::{self, Avx512};
+use crate::simd::{vbmi, Plan, Scalar};
+use crate::wrap::Wrap;
 use std::arch::x86_64::*;
 
 const L: usize = 16;
@@ -45,7 +49,7 @@ macro_rules! by_format {
 
 /// Whether [`warp_bilinear_direct`] runs on this CPU (it decodes sRGB by VBMI byte permutes).
 pub(crate) fn direct_supported() -> bool {
-    avx512::supported() && super::vbmi() && is_x86_feature_detected!("avx512vbmi")
+    avx512::supported() && vbmi() && is_x86_feature_detected!("avx512vbmi")
 }
 
 /// Output pixels `base .. base + out.len() / channels` of a `cols`-wide frame
@@ -148,7 +152,7 @@ unsafe fn direct16<const F: u8, const D: u8, const A: bool, const C: usize>(
     m: usize,
     dst: *mut u8,
 ) {
-    use super::warp512::encode16;
+    use super::simd512::encode16;
     let c = C;
     let k = &dk.k;
     // As `batch` at level 0: lanes without a source point read nothing.
@@ -182,7 +186,7 @@ unsafe fn direct_k<const F: u8, const D: u8, const A: bool, const C: usize>(
     base: usize,
     out: &mut [u8],
 ) -> u64 {
-    use super::warp512::{row_abc, uv16};
+    use super::simd512::{row_abc, uv16};
     let c = C;
     let dk = direct_setup::<F, D, A, C>(d);
     let npx = out.len() / c;

@@ -22,9 +22,9 @@ use rayon::prelude::*;
 
 /// A step is a discontinuity when it is longer than `JUMP_RATIO` times the
 /// other side's step plus `JUMP_PIXELS` (tests/python/warp_reference.py's `_JUMP_RATIO`).
-pub const JUMP_RATIO: f64 = 4.0;
+pub(crate) const JUMP_RATIO: f64 = 4.0;
 /// See [`JUMP_RATIO`] (tests/python/warp_reference.py's `_JUMP_PIXELS`).
-pub const JUMP_PIXELS: f64 = 1.0;
+pub(crate) const JUMP_PIXELS: f64 = 1.0;
 
 const K: f64 = JUMP_RATIO - 1.0;
 
@@ -99,10 +99,11 @@ fn smooth(b: P, f: P) -> bool {
     l1_diff(f, b) <= bound(if nb < nf { nb } else { nf })
 }
 
+#[cfg(test)]
 /// d(x, y) along an axis at a pixel from its values at offsets -2..=2 along
 /// that axis (NaN where outside the map): the full rule, central or one-sided.
 #[inline]
-pub fn derivative(v: [P; 5]) -> P {
+pub(crate) fn derivative(v: [P; 5]) -> P {
     let (b, f) = (step(v[1], v[2]), step(v[2], v[3]));
     if smooth(b, f) {
         return [0.5 * (f[0] + b[0]), 0.5 * (f[1] + b[1])];
