@@ -1,4 +1,4 @@
-//! The named filters (see shared/docs/vocabulary.md) and what each one is made of.
+//! The named filters (see docs/vocabulary.md) and what each one is made of.
 
 use crate::error::{Error, Result};
 use std::fmt;

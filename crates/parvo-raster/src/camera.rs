@@ -1,7 +1,7 @@
 //! Cameras: look-at, perspective (vertical field of view) or orthographic,
 //! for a viewport of any size.
 //!
-//! Screen conventions (shared/docs/mission.md): continuous screen coordinates
+//! Screen conventions (docs/conventions.md): continuous screen coordinates
 //! span [0, W] x [0, H], pixel (i, j) has its centre at (i + 0.5, j + 0.5),
 //! x grows to the right and y downwards (row 0 at the top).
 //!

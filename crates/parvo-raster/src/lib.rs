@@ -15,7 +15,7 @@
 //! * the analytic grazing plane ([`PlaneScene`], [`plane_gbuffer`]) and the
 //!   procedural test texture.
 //!
-//! Conventions (shared/docs/mission.md): pixel (i, j) has its centre at
+//! Conventions (docs/conventions.md): pixel (i, j) has its centre at
 //! (i + 0.5, j + 0.5); row 0 is the top of the image; uv is normalised (the
 //! texture spans [0, 1]); derivatives are in normalised uv units per pixel.
 //! The renderer knows nothing of how a filter works: it hands uv and

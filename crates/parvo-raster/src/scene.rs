@@ -9,7 +9,7 @@
 //! respect:
 //!
 //! * texture coordinates are normalised, with v = 0 at the *top* row of the
-//!   image (mission.md); formats whose v = 0 is the bottom row (OBJ, X3D,
+//!   image (docs/conventions.md); formats whose v = 0 is the bottom row (OBJ, X3D,
 //!   glTF's own convention is already top-left) flip once, in the loader;
 //! * colours are linear (a loader decodes sRGB base colours);
 //! * triangles are counter-clockwise when seen from their front side (the

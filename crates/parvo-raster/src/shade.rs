@@ -3,7 +3,7 @@
 //! derivatives to [`Texture::sample`] and [`Texture::lod`]), then to the
 //! visualisation mode; and the supersampled reference.
 //!
-//! Modes (shared/docs/vocabulary.md, "Render modes"):
+//! Modes (docs/vocabulary.md, "Render modes"):
 //!
 //! * `texture`: base colour x texture (x a simple Lambert term with
 //!   [`RenderOptions::lambert`]);

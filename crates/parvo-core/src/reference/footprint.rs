@@ -1,7 +1,7 @@
 //! The footprint filters: aniso, aniso-ellipse, ewa and supersample (sat is in
 //! `reference::sat`; the footprint geometry in `crate::footprint`). Each takes the whole Jacobian of the pixel-to-texture map,
 //! J = [d(u,v)/dx  d(u,v)/dy], in normalised units per pixel, scaled to level-0
-//! texels by the texture size (mission.md, "Conventions").
+//! texels by the texture size (docs/conventions.md).
 //!
 //! # Degenerate Jacobians (every footprint filter)
 //!
