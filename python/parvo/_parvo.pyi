@@ -175,6 +175,7 @@ SCENES: Tuple[str, ...]
 RENDER_MODES: Tuple[str, ...]
 DERIVATIVES: Tuple[str, ...]
 CULL_MODES: Tuple[str, ...]
+SCENE_FILE_FORMATS: Tuple[str, ...]
 
 _CameraTuple = Tuple[Tuple[float, float, float], Tuple[float, float, float], Tuple[float, float, float], str, float, float]
 
@@ -297,5 +298,7 @@ def load_scene_file(
     max_total_texels: Optional[int] = None,
     max_file_bytes: Optional[int] = None,
     max_texels: Optional[int] = None,
+    width: Optional[int] = None,
+    height: Optional[int] = None,
 ) -> Tuple[SceneCore, Dict[str, Any]]: ...
 def _bench_load_scene(path: Union[str, os.PathLike[str]], repeats: int = 1) -> float: ...

@@ -1,11 +1,11 @@
 //! What `render` and `compare` share: the scene and camera options, the
 //! progress bar, side-by-side panels, atomic text files.
 
-use crate::scene_file::{self, is_scene_file_name, LoadedScene};
 use crate::{font, parse_size, parse_wrap, Fail, SrgbFlags};
 use clap::Args;
 use parvo_core::Wrap;
-use parvo_io::{LoadOptions, SceneError, SceneErrorKind, SceneOptions};
+use parvo_io::LoadOptions;
+use parvo_scene::{is_scene_file_name, LoadedScene, SceneError, SceneErrorKind, SceneOptions};
 use parvo_raster::scenes::{self, BuiltinOptions};
 use parvo_raster::{Camera, Cull, Derivatives, Projection, Scene};
 use std::io::{IsTerminal, Write};
@@ -102,6 +102,20 @@ impl Loaded {
         }
     }
 
+    /// The camera to render a `w` x `h` viewport with: [`Loaded::base_camera`]
+    /// changed by the `--camera` specs. A scene file's camera moved to
+    /// another eye or target gets a near plane fitted to the scene's bounds
+    /// (unless the specs give `near=`): the one it started with is made for
+    /// the view it started from.
+    pub fn camera(&self, w: u32, h: u32, specs: &[String]) -> Result<Camera, String> {
+        let base = self.base_camera(w, h);
+        let c = parse_camera(&base, specs)?;
+        match &self.file {
+            Some(f) if (c.eye != base.eye || c.target != base.target) && !names_near(specs) => Ok(f.with_fitted_near(c)),
+            _ => Ok(c),
+        }
+    }
+
     /// "procedural", the --texture file, or the scene file's texture count.
     pub fn texture_text(&self, a: &SceneArgs) -> String {
         let s = self.scene();
@@ -171,7 +185,7 @@ pub(crate) fn load_scene(a: &SceneArgs) -> Result<Loaded, Fail> {
                 )));
             }
             opts.allow_outside_paths = a.allow_outside;
-            let f = scene_file::load(p, &opts).map_err(scene_fail)?;
+            let f = parvo_scene::load(p, &opts).map_err(scene_fail)?;
             if f.scene.triangle_count() == 0 {
                 let e = SceneError::new(SceneErrorKind::Invalid, p, "the scene has no triangles to draw");
                 return Err(scene_fail(e));
@@ -194,6 +208,11 @@ pub(crate) fn load_scene(a: &SceneArgs) -> Result<Loaded, Fail> {
         None => None,
     };
     Ok(Loaded { builtin: Some(scenes::builtin(name, &BuiltinOptions { texture, tessellation: a.tessellation })?), file: None })
+}
+
+/// Whether `--camera` specs set the near plane (`near=D`).
+fn names_near(specs: &[String]) -> bool {
+    specs.iter().flat_map(|s| s.split([';', ' ', '\t'])).any(|item| item.split('=').next().is_some_and(|k| k.trim() == "near"))
 }
 
 fn parse_vec3(key: &str, v: &str) -> Result<[f64; 3], String> {
@@ -341,24 +360,9 @@ pub(crate) fn side_by_side(panels: &[(String, Vec<u8>)], w: u32, h: u32) -> (u32
     (cw, comp)
 }
 
-/// Write a text file atomically (temporary file in the same directory, then rename).
+/// Write a text file atomically (parvo-io's writer: a temporary file beside it, then a rename).
 pub(crate) fn write_text_atomic(path: &Path, text: &str) -> Result<(), Fail> {
-    let io = |e: std::io::Error| Fail::Io(parvo_io::IoError::Io { path: path.to_path_buf(), source: e });
-    if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(d).map_err(io)?;
-    }
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let r = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if r.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    r.map_err(io)
+    parvo_io::write_bytes_atomic(path, text.as_bytes()).map_err(Fail::Io)
 }
 
 /// A JSON string literal.

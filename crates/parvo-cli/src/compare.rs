@@ -1,7 +1,7 @@
 //! `parvo compare SCENE --filters ... --out DIR`: every filter against the
 //! supersampled reference, with error maps, metrics.json and index.html.
 
-use crate::common::{camera_text, html, json_num, json_str, load_scene, parse_camera, write_text_atomic, Progress, SceneArgs};
+use crate::common::{camera_text, html, json_num, json_str, load_scene, write_text_atomic, Progress, SceneArgs};
 use crate::{parse_filter, Fail};
 use clap::Args;
 use parvo_core::Filter;
@@ -96,7 +96,7 @@ pub(crate) fn run(a: &CompareArgs) -> Result<(), Fail> {
     let loaded = load_scene(&a.scene)?;
     let scene = loaded.scene();
     let (w, h) = a.scene.size;
-    let cam = parse_camera(&loaded.base_camera(w, h), &a.scene.camera).map_err(Fail::Usage)?;
+    let cam = loaded.camera(w, h, &a.scene.camera).map_err(Fail::Usage)?;
     let dir = a.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/compare-{}", scene.name)));
     let mut filters: Vec<Filter> = Vec::new();
     for &f in &a.filters {

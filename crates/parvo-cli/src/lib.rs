@@ -10,7 +10,6 @@
 mod common;
 mod compare;
 mod render;
-pub mod scene_file;
 mod surface;
 mod williams;
 

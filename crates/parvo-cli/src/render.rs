@@ -1,6 +1,6 @@
 //! `parvo render SCENE`: any built-in scene, any filters and modes.
 
-use crate::common::{camera_text, load_scene, panel_path, parse_camera, side_by_side, Progress, SceneArgs};
+use crate::common::{camera_text, load_scene, panel_path, side_by_side, Progress, SceneArgs};
 use crate::{parse_filter, Fail};
 use clap::Args;
 use parvo_core::Filter;
@@ -83,7 +83,7 @@ pub(crate) fn run(a: &RenderArgs) -> Result<(), Fail> {
     let loaded = load_scene(&a.scene)?;
     let scene = loaded.scene();
     let (w, h) = a.scene.size;
-    let camera = parse_camera(&loaded.base_camera(w, h), &a.scene.camera).map_err(Fail::Usage)?;
+    let camera = loaded.camera(w, h, &a.scene.camera).map_err(Fail::Usage)?;
     let list = panels(&a.filter, &a.mode);
     // Check every option before writing anything.
     for p in &list {

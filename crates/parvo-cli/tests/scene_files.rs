@@ -1,4 +1,4 @@
-//! Scene files through the conversion (`parvo_cli::scene_file`) and the
+//! Scene files through the conversion (`parvo_scene::load`) and the
 //! command line (`parvo render FILE`, `parvo compare FILE`): the shared assets
 //! (`../shared/assets` beside the checkout; tests return early with a
 //! message without them), scenes written here, and hostile files.
@@ -8,8 +8,8 @@
 //! files and placed where the test models say they belong (TextureCoordinateTest's
 //! labelled corners; X3D's bottom-left texture origin).
 
-use parvo_cli::scene_file::{self, LoadedScene};
-use parvo_io::{load_image, ImageData, LoadOptions, SceneErrorKind, SceneFormat, SceneOptions};
+use parvo_io::{load_image, ImageData, LoadOptions};
+use parvo_scene::{LoadedScene, SceneErrorKind, SceneFormat, SceneOptions};
 use parvo_raster::Projection;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -82,10 +82,11 @@ fn srgb_encode(x: f64) -> u8 {
     (e * 255.0 + 0.5) as u8
 }
 
-#[test]
-fn sponza_triangles_and_textures() {
-    let Some(obj) = assets("sponza/sponza.obj") else { return };
-    let s: LoadedScene = scene_file::load(&obj, &SceneOptions::default()).unwrap();
+/// Load Sponza from `obj` and check its textures against the MTL's own
+/// `map_Kd` lines. Paths are compared canonical on both sides: the folder may
+/// be reached through a symbolic link.
+fn check_sponza_textures(obj: &Path) -> LoadedScene {
+    let s: LoadedScene = parvo_scene::load(obj, &SceneOptions::default()).unwrap();
     assert_eq!(s.format, SceneFormat::Obj);
     assert_eq!(s.scene.triangle_count(), 66_450);
     // The distinct map_Kd images of the MTL (its bump maps are not base colour).
@@ -102,13 +103,21 @@ fn sponza_triangles_and_textures() {
     assert_eq!(s.textures.len(), kd.len());
     let dir = obj.parent().unwrap().canonicalize().unwrap();
     for t in &s.textures {
-        let rel = Path::new(&t.source).strip_prefix(&dir).map(|r| r.to_string_lossy().replace('\\', "/"));
+        let source = Path::new(&t.source).canonicalize().unwrap_or_else(|e| panic!("{}: {e}", t.source));
+        let rel = source.strip_prefix(&dir).map(|r| r.to_string_lossy().replace('\\', "/"));
         let rel = rel.unwrap_or_else(|_| panic!("{} outside {}", t.source, dir.display()));
         assert!(kd.contains(&rel), "{rel} not in the MTL's map_Kd list {kd:?}");
         assert_eq!((t.width, t.height), jpeg_size(Path::new(&t.source)), "{rel}");
         assert!(t.srgb, "{rel}: 8-bit base colour is sRGB");
         assert_eq!(t.channels, 3, "{rel}");
     }
+    s
+}
+
+#[test]
+fn sponza_triangles_and_textures() {
+    let Some(obj) = assets("sponza/sponza.obj") else { return };
+    let s = check_sponza_textures(&obj);
     // The core textures have full pyramids: floor(log2(max side)) + 1 levels.
     for (t, info) in s.scene.textures.iter().zip(&s.textures) {
         let side = info.width.max(info.height);
@@ -126,10 +135,83 @@ fn sponza_triangles_and_textures() {
     assert!((r / dist) <= (fov_y_deg.to_radians() / 2.0).sin() + 1e-6, "r {r} dist {dist} fov {fov_y_deg}");
 }
 
+/// Sponza reached through a symbolic link to its folder loads, and every
+/// texture path resolves to the same file as through the real folder.
+#[cfg(unix)]
+#[test]
+fn sponza_through_a_symbolic_link_resolves_its_textures() {
+    let Some(obj) = assets("sponza/sponza.obj") else { return };
+    let d = tempfile::tempdir().unwrap();
+    let link = d.path().join("sponza-link");
+    std::os::unix::fs::symlink(obj.parent().unwrap(), &link).unwrap();
+    let s = check_sponza_textures(&link.join("sponza.obj"));
+    assert!(s.textures.iter().all(|t| Path::new(&t.source).starts_with(&link)), "named through the link");
+}
+
+/// A scene folder reached through a symbolic link (made here, no shared
+/// assets needed): the texture resolves, through the link, to the real file,
+/// and its pixels are the file's.
+#[cfg(unix)]
+#[test]
+fn scene_through_a_symbolic_link_resolves_its_texture() {
+    let d = tempfile::tempdir().unwrap();
+    let real = d.path().join("real");
+    std::fs::create_dir(&real).unwrap();
+    let png: Vec<u8> = (0..4 * 2 * 3).map(|i| (i * 11) as u8).collect();
+    parvo_io::write_png_atomic(&real.join("t.png"), 4, 2, 3, &png).unwrap();
+    write(&real, "q.mtl", "newmtl m\nmap_Kd t.png\n");
+    write(&real, "q.obj", "mtllib q.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nusemtl m\nf 1/1 2/2 3/3\n");
+    let link = d.path().join("link");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let s = parvo_scene::load(&link.join("q.obj"), &SceneOptions::default()).unwrap();
+    assert_eq!(s.textures.len(), 1);
+    let t = &s.textures[0];
+    assert_eq!(Path::new(&t.source), link.join("t.png"));
+    assert_eq!(Path::new(&t.source).canonicalize().unwrap(), real.join("t.png").canonicalize().unwrap());
+    assert_eq!((t.width, t.height, t.channels), (4, 2, 3));
+    let level0 = s.scene.textures[0].texture.level_linear(0).unwrap();
+    let want: Vec<f32> = png.iter().map(|&c| srgb_decode(c) as f32).collect();
+    assert!(level0.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-6), "{level0:?} vs {want:?}");
+}
+
+/// The README's view from inside the Sponza atrium. The framing camera's
+/// near plane is made for a view from outside (it clips everything nearer
+/// than the bounding sphere); a moved eye gets a near plane fitted to the
+/// scene, so the atrium fills the frame. `near=` in the specs still wins.
+#[test]
+fn sponza_from_inside_is_not_clipped_by_the_framing_near_plane() {
+    let Some(obj) = assets("sponza/sponza.obj") else { return };
+    let s = parvo_scene::load(&obj, &SceneOptions { decode_textures: false, ..Default::default() }).unwrap();
+    let framing_near = s.camera_for(160, 90).near;
+    let d = tempfile::tempdir().unwrap();
+    let view = "eye=-12.5,1.2,0 target=10,0,0";
+    let o = parvo(&["render", obj.to_str().unwrap(), "--size", "160x90", "--camera", view, "--mode", "texture,levels", "--out", "s.png"], d.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let near_of = |out: &str| -> f64 {
+        let line = out.lines().find(|l| l.starts_with("camera:")).unwrap_or_else(|| panic!("{out}"));
+        line.rsplit("near=").next().unwrap().trim().parse().unwrap()
+    };
+    let near = near_of(&stdout(&o));
+    // The eye is inside the bounds: geometry can be arbitrarily close.
+    let b = s.bounds.unwrap();
+    assert!((0..3).all(|i| (b.min[i]..=b.max[i]).contains(&[-12.5f32, 1.2, 0.0][i])));
+    assert!(near <= b.diagonal() as f64 * parvo_scene::NEAR_FRACTION + 1e-4, "near {near}, framing near {framing_near}");
+    // Seen from inside, the atrium covers nearly the whole frame.
+    let (w, h, img) = rgb8(&d.path().join("s_texture.png"));
+    let bg = parvo_scene::DEFAULT_BACKGROUND.map(|c| srgb_encode(c as f64));
+    let is_bg = |p: &[u8]| p.iter().zip(&bg).all(|(&a, &b)| (a as i32 - b as i32).abs() <= 1);
+    let covered = img.chunks_exact(3).filter(|p| !is_bg(p)).count() as f64 / (w * h) as f64;
+    assert!(covered > 0.95, "{:.1} % of the frame covered (background {bg:?})", covered * 100.0);
+    // An explicit near plane is kept as given.
+    let o = parvo(&["render", obj.to_str().unwrap(), "--size", "160x90", "--camera", &format!("{view} near=2.5"), "--out", "n.png"], d.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(near_of(&stdout(&o)), 2.5);
+}
+
 #[test]
 fn gltf_assets_convert_with_their_cameras_and_samplers() {
     let Some(duck) = assets("gltf/2.0/Duck/glTF/Duck.gltf") else { return };
-    let s = scene_file::load(&duck, &SceneOptions::default()).unwrap();
+    let s = parvo_scene::load(&duck, &SceneOptions::default()).unwrap();
     assert_eq!(s.scene.triangle_count(), 4212);
     assert_eq!(s.cameras.len(), 1);
     // The file's yfov, read from its text.
@@ -148,7 +230,7 @@ fn gltf_assets_convert_with_their_cameras_and_samplers() {
     assert_eq!((s.textures[0].width, s.textures[0].height), (tw, th));
 
     let Some(helmet) = assets("gltf/2.0/DamagedHelmet/glTF/DamagedHelmet.gltf") else { return };
-    let s = scene_file::load(&helmet, &SceneOptions::default()).unwrap();
+    let s = parvo_scene::load(&helmet, &SceneOptions::default()).unwrap();
     assert_eq!(s.scene.triangle_count(), 15_452);
     assert_eq!(s.textures.len(), 1, "the base colour only");
     assert_eq!((s.textures[0].width, s.textures[0].height), jpeg_size(&helmet.with_file_name("Default_albedo.jpg")));
@@ -156,7 +238,7 @@ fn gltf_assets_convert_with_their_cameras_and_samplers() {
 
     // TextureSettingsTest: samplers map onto parvo's wraps.
     let Some(ts) = assets("gltf/2.0/TextureSettingsTest/glTF/TextureSettingsTest.gltf") else { return };
-    let s = scene_file::load(&ts, &SceneOptions::default()).unwrap();
+    let s = parvo_scene::load(&ts, &SceneOptions::default()).unwrap();
     let text = std::fs::read_to_string(&ts).unwrap();
     let wraps: Vec<_> = s.scene.textures.iter().map(|t| (t.sampler.wrap_u, t.sampler.wrap_v)).collect();
     use parvo_core::Wrap;
@@ -319,7 +401,7 @@ fn x3d_quadrants_are_upright_pixel_texture_and_png() {
     let image = r#"<ImageTexture url='"quad.png"' repeatS="false" repeatT="false"/>"#;
     for (name, tex) in [("pixel", pixel.as_str()), ("png", image)] {
         let p = x3d_quadrant_scene(d.path(), tex);
-        let s = scene_file::load(&p, &SceneOptions::default()).unwrap();
+        let s = parvo_scene::load(&p, &SceneOptions::default()).unwrap();
         assert_eq!((s.format, s.scene.triangle_count(), s.textures.len()), (SceneFormat::X3d, 2, 1));
         assert_eq!(s.cameras.len(), 1, "the Viewpoint");
         let c = s.camera_for(200, 200);
@@ -471,22 +553,22 @@ fn base64(b: &[u8]) -> String {
 fn library_errors_keep_their_kind() {
     let d = tempfile::tempdir().unwrap();
     let p = write(d.path(), "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n");
-    let e = scene_file::load(&p, &SceneOptions::default()).unwrap_err();
+    let e = parvo_scene::load(&p, &SceneOptions::default()).unwrap_err();
     assert_eq!(e.kind, SceneErrorKind::Invalid);
     assert_eq!(e.line, Some(4));
     assert!(e.to_string().starts_with(&format!("{}:4:", p.display())), "{e}");
-    let e = scene_file::load(&d.path().join("missing.obj"), &SceneOptions::default()).unwrap_err();
+    let e = parvo_scene::load(&d.path().join("missing.obj"), &SceneOptions::default()).unwrap_err();
     assert_eq!(e.kind, SceneErrorKind::NotFound);
     // A limit: at most one triangle.
     let p = write(d.path(), "two.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n");
-    let e = scene_file::load(&p, &SceneOptions { max_triangles: 1, ..Default::default() }).unwrap_err();
+    let e = parvo_scene::load(&p, &SceneOptions { max_triangles: 1, ..Default::default() }).unwrap_err();
     assert_eq!(e.kind, SceneErrorKind::TooLarge, "{e}");
-    let s = scene_file::load(&p, &SceneOptions::default()).unwrap();
+    let s = parvo_scene::load(&p, &SceneOptions::default()).unwrap();
     assert_eq!(s.scene.triangle_count(), 2);
     // Untextured OBJ: the material's Kd (display value) becomes the linear base colour.
     let p = write(d.path(), "kd.obj", "mtllib kd.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n");
     write(d.path(), "kd.mtl", "newmtl red\nKd 0.5 0.25 0\n");
-    let s = scene_file::load(&p, &SceneOptions::default()).unwrap();
+    let s = parvo_scene::load(&p, &SceneOptions::default()).unwrap();
     let m = &s.scene.materials[s.scene.meshes[0].material as usize];
     assert!(m.texture.is_none());
     let lin = |c: f64| if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) };

@@ -8,10 +8,11 @@
 //!   default sRGB rule of [`LoadedImage::default_srgb`].
 //! * [`write_png_atomic`] / [`write_png16_atomic`] write a PNG to a temporary
 //!   file in the target directory, then rename it over the target: an output is
-//!   written whole or not at all.
+//!   written whole or not at all; [`write_bytes_atomic`] does the same for
+//!   any file contents (text reports, JSON).
 //!
-//! * [`load_scene`] reads a scene file (OBJ + MTL, glTF 2.0 `.gltf` / `.glb`,
-//!   X3D XML) into a format-neutral [`SceneData`]: see the [`scene`] module.
+//! Scene files (OBJ, glTF, X3D) are read by the parvo-scene crate, which
+//! decodes their textures with [`load_image`] / [`load_image_bytes`].
 //!
 //! Every error names the file it is about.
 
@@ -20,12 +21,6 @@ use parvo_core::{Texture, TextureOptions};
 use std::fmt;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-
-pub mod scene;
-pub use scene::{
-    load_scene, Bounds, CameraData, CameraProjection, FovAxis, MaterialData, MeshData, SamplerState, SceneData,
-    SceneError, SceneErrorKind, SceneFormat, SceneOptions, TextureData, TextureSource, UvOrigin,
-};
 
 /// Default largest accepted image, in texels (2^28 = 16384 x 16384).
 pub const DEFAULT_MAX_TEXELS: u64 = 1 << 28;
@@ -353,6 +348,14 @@ fn write_atomic(path: &Path, encode: impl FnOnce(&mut dyn Write) -> Result<(), I
     Ok(())
 }
 
+/// Write `bytes` (a whole file: text, JSON, an encoded image) atomically, as
+/// the PNG writers do: a temporary file beside `path`, then a rename over
+/// it. Creates the parent directories; on any error the target is left as it
+/// was.
+pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    write_atomic(path, |w| w.write_all(bytes).map_err(|e| IoError::Io { path: path.to_path_buf(), source: e }))
+}
+
 /// Write an 8-bit PNG atomically: `data` is row-major, row 0 at the top,
 /// `channels` (1 grey, 2 grey + alpha, 3 RGB, 4 RGBA) interleaved.
 pub fn write_png_atomic(path: &Path, width: u32, height: u32, channels: u32, data: &[u8]) -> Result<(), IoError> {
@@ -574,6 +577,21 @@ mod tests {
         assert!(write_png_atomic(&p, 0, 2, 1, &[]).is_err());
         assert!(!p.exists());
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn bytes_are_written_whole_and_replace_the_target() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a/b/report.json");
+        write_bytes_atomic(&p, b"{\"first\": 1}").unwrap();
+        write_bytes_atomic(&p, b"{}").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"{}");
+        // Only the target is left in its folder (no temporary file).
+        assert_eq!(std::fs::read_dir(p.parent().unwrap()).unwrap().count(), 1);
+        // A folder in the way of the target: an I/O error naming it, the folder untouched.
+        let e = write_bytes_atomic(dir.path().join("a"), b"x").unwrap_err();
+        assert!(matches!(e, IoError::Io { .. }) && e.path() == dir.path().join("a"), "{e:?}");
+        assert!(dir.path().join("a/b/report.json").is_file());
     }
 
     #[test]

@@ -550,22 +550,22 @@ fn default_texture(py: Python<'_>) -> PyResult<TextureCore> {
 
 // ---------------------------------------------------------------- scene files
 
-fn camera_data_dict<'py>(py: Python<'py>, c: &parvo_io::CameraData, cam: &Camera) -> PyResult<Bound<'py, PyDict>> {
+fn camera_data_dict<'py>(py: Python<'py>, c: &parvo_scene::CameraData, cam: &Camera) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("name", &c.name)?;
     d.set_item("position", c.position)?;
     d.set_item("forward", c.forward)?;
     d.set_item("up", c.up)?;
     match c.projection {
-        parvo_io::CameraProjection::Perspective { fov_rad, axis } => {
+        parvo_scene::CameraProjection::Perspective { fov_rad, axis } => {
             d.set_item("projection", "perspective")?;
             d.set_item("fov_deg", (fov_rad as f64).to_degrees())?;
             d.set_item("fov_axis", match axis {
-                parvo_io::FovAxis::Vertical => "vertical",
-                parvo_io::FovAxis::SmallerDimension => "smaller",
+                parvo_scene::FovAxis::Vertical => "vertical",
+                parvo_scene::FovAxis::SmallerDimension => "smaller",
             })?;
         }
-        parvo_io::CameraProjection::Orthographic { half_width, half_height } => {
+        parvo_scene::CameraProjection::Orthographic { half_width, half_height } => {
             d.set_item("projection", "orthographic")?;
             d.set_item("half_width", half_width)?;
             d.set_item("half_height", half_height)?;
@@ -574,16 +574,22 @@ fn camera_data_dict<'py>(py: Python<'py>, c: &parvo_io::CameraData, cam: &Camera
     d.set_item("aspect", c.aspect)?;
     d.set_item("znear", c.znear)?;
     d.set_item("zfar", c.zfar)?;
-    // The renderer camera for a landscape viewport (Python adjusts X3D fields of view for portrait ones).
+    // The renderer camera for the viewport load_scene_file was given, else
+    // parvo_scene::DEFAULT_VIEWPORT (landscape; Python adjusts X3D fields of
+    // view for portrait ones).
     d.set_item("camera", camera_to(cam))?;
     Ok(d)
 }
 
-/// Load a scene file (.obj + .mtl, .gltf, .glb, .x3d): (SceneCore, info dict).
+/// Load a scene file (.obj + .mtl, .gltf, .glb, .x3d; SCENE_FILE_FORMATS):
+/// (SceneCore, info dict). The scene's camera and the info dict's renderer
+/// cameras are made for a `width` x `height` viewport when both are given,
+/// else for parvo_scene::DEFAULT_VIEWPORT (landscape: every landscape
+/// viewport gets the same camera, the aspect comes from the render size).
 /// FileNotFoundError / OSError for files that cannot be read, ValueError for
 /// malformed or hostile content; every message names the file and where.
 #[pyfunction]
-#[pyo3(signature = (path, allow_outside=false, max_triangles=None, max_textures=None, max_total_texels=None, max_file_bytes=None, max_texels=None))]
+#[pyo3(signature = (path, allow_outside=false, max_triangles=None, max_textures=None, max_total_texels=None, max_file_bytes=None, max_texels=None, width=None, height=None))]
 #[allow(clippy::too_many_arguments)]
 fn load_scene_file<'py>(
     py: Python<'py>,
@@ -594,8 +600,18 @@ fn load_scene_file<'py>(
     max_total_texels: Option<u64>,
     max_file_bytes: Option<u64>,
     max_texels: Option<u64>,
+    width: Option<u32>,
+    height: Option<u32>,
 ) -> PyResult<(SceneCore, Bound<'py, PyDict>)> {
-    let mut opts = parvo_io::SceneOptions { allow_outside_paths: allow_outside, ..Default::default() };
+    let (vw, vh) = match (width, height) {
+        (Some(w), Some(h)) => {
+            check_size(w, h)?;
+            (w, h)
+        }
+        (None, None) => parvo_scene::DEFAULT_VIEWPORT,
+        _ => return Err(verr("width, height: give both or neither")),
+    };
+    let mut opts = parvo_scene::SceneOptions { allow_outside_paths: allow_outside, ..Default::default() };
     if let Some(v) = max_triangles {
         opts.max_triangles = v;
     }
@@ -613,24 +629,25 @@ fn load_scene_file<'py>(
         opts.image.max_texels = v;
     }
     let p = path.clone();
-    let r = guarded(py, move || parvo_cli::scene_file::load(&p, &opts))?;
-    let f = r.map_err(|e| {
+    let r = guarded(py, move || parvo_scene::load(&p, &opts))?;
+    let mut f = r.map_err(|e| {
         let msg = format!("{e} ({})", e.kind.name());
         match e.kind {
-            parvo_io::SceneErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
-            parvo_io::SceneErrorKind::Io => PyOSError::new_err(msg),
+            parvo_scene::SceneErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
+            parvo_scene::SceneErrorKind::Io => PyOSError::new_err(msg),
             _ => PyValueError::new_err(msg),
         }
     })?;
+    f.set_viewport(vw, vh);
     let d = PyDict::new(py);
     d.set_item("format", f.format.name())?;
     d.set_item("source", f.source.display().to_string())?;
     let cams = pyo3::types::PyList::empty(py);
     for c in &f.cameras {
-        cams.append(camera_data_dict(py, c, &parvo_cli::scene_file::renderer_camera(c, 16, 9, f.bounds.as_ref()))?)?;
+        cams.append(camera_data_dict(py, c, &parvo_scene::renderer_camera(c, vw, vh, f.bounds.as_ref()))?)?;
     }
     d.set_item("cameras", cams)?;
-    d.set_item("framing", camera_data_dict(py, &f.framing, &f.framing_camera(16, 9))?)?;
+    d.set_item("framing", camera_data_dict(py, &f.framing, &f.framing_camera(vw, vh))?)?;
     d.set_item("bounds", f.bounds.map(|b| (b.min, b.max)))?;
     let texs = pyo3::types::PyList::empty(py);
     for t in &f.textures {
@@ -658,7 +675,7 @@ fn _bench_load_scene(py: Python<'_>, path: std::path::PathBuf, repeats: usize) -
         let mut t = Vec::new();
         for _ in 0..repeats.max(1) {
             let t0 = std::time::Instant::now();
-            let s = parvo_cli::scene_file::load(&path, &Default::default()).map_err(|e| e.to_string())?;
+            let s = parvo_scene::load(&path, &Default::default()).map_err(|e| e.to_string())?;
             t.push(t0.elapsed().as_secs_f64());
             std::hint::black_box(s);
         }
@@ -684,5 +701,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RENDER_MODES", PyTuple::new(m.py(), Mode::names())?)?;
     m.add("DERIVATIVES", PyTuple::new(m.py(), Derivatives::names())?)?;
     m.add("CULL_MODES", PyTuple::new(m.py(), Cull::names())?)?;
+    m.add("SCENE_FILE_FORMATS", PyTuple::new(m.py(), parvo_scene::SceneFormat::EXTENSIONS)?)?;
     Ok(())
 }

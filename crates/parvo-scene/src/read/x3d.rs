@@ -34,7 +34,7 @@ use super::{
     apply_uv_transform, mat3_mul, srgb_to_linear, Builder, CameraData, CameraProjection, FovAxis, MaterialData, Origin,
     RawMesh, SamplerState, SrgbRule, TextureData, TextureSource,
 };
-use crate::{ImageData, LoadedImage};
+use parvo_io::{ImageData, LoadedImage};
 use glam::{DMat4, DQuat, DVec3};
 use parvo_core::Wrap;
 use roxmltree::{Document, Node, NodeId};

@@ -1,6 +1,6 @@
 //! [`SceneOptions`]: the limits a scene file is loaded under.
 
-use crate::LoadOptions;
+use parvo_io::LoadOptions;
 
 /// Default [`SceneOptions::max_file_bytes`]: 1 GiB.
 pub const DEFAULT_MAX_FILE_BYTES: u64 = 1 << 30;
@@ -49,7 +49,7 @@ pub struct SceneOptions {
     pub max_nodes: u64,
     /// Deepest nesting of scene-graph nodes (also catches cycles). Default 256.
     pub max_depth: u32,
-    /// Limits on each texture image, as for [`crate::load_image`].
+    /// Limits on each texture image, as for [`parvo_io::load_image`].
     pub image: LoadOptions,
     /// Let texture, material-library and buffer paths lead outside the scene
     /// file's folder (absolute paths, `../`, symbolic links that leave it).

@@ -1,44 +1,5 @@
-//! Scene files: OBJ + MTL, glTF 2.0 (`.gltf`, `.glb`) and X3D (XML encoding),
-//! read into one format-neutral [`SceneData`].
-//!
-//! [`load_scene`] picks the reader from the extension, or from the content
-//! when the extension says nothing. Every reader produces the same thing:
-//!
-//! * **meshes** in **world space**: node transforms (glTF node matrices /
-//!   TRS, X3D `Transform` nesting, DEF/USE instancing) are applied by the
-//!   loader; normals are transformed by the inverse transpose and
-//!   renormalised, and a mirroring transform (negative determinant) reverses
-//!   the triangle winding so that front faces stay counter-clockwise;
-//! * **texture coordinates in parvo's convention**: normalised, with v = 0 at
-//!   the *top* row of the stored image (`shared/docs/mission.md`). OBJ and X3D
-//!   put v = 0 at the bottom row ([`SceneFormat::uv_origin`] says so, and
-//!   [`SceneData::source_uv_origin`] records it); their v is flipped to 1 - v
-//!   exactly once, in one place (the private `uv_to_parvo`, called only while
-//!   a mesh is added). glTF's origin is already the top-left: no flip.
-//!   Texture-coordinate transforms (X3D `TextureTransform`, glTF
-//!   `KHR_texture_transform`, OBJ `map_Kd -o/-s`) are applied in the file's own
-//!   uv space *before* the flip, and kept in [`MaterialData::uv_transform`]
-//!   for reference;
-//! * polygons triangulated (fan when convex, ear clipping when not), winding
-//!   kept;
-//! * **materials** with a *linear* RGBA base colour: glTF's
-//!   `baseColorFactor` is linear already; OBJ's `Kd` and X3D's `diffuseColor`
-//!   are display (sRGB-encoded) values and are decoded. With an RGB(A)
-//!   texture, the base colour is what multiplies it: glTF's factor; white for
-//!   OBJ (`map_Kd` replaces `Kd`, as modelling tools show it) and for X3D (an
-//!   RGB texture replaces `diffuseColor`; a 1- or 2-channel *intensity*
-//!   texture is modulated by it, as the X3D lighting model says);
-//! * **textures** with their resolved file (or embedded bytes, or X3D
-//!   `PixelTexture` pixels), decoded by [`crate::load_image`] /
-//!   [`crate::load_image_bytes`] under [`SceneOptions::image`], and their
-//!   sampler state in parvo's names (see [`mapping`] for the tables);
-//! * **cameras** (glTF cameras on nodes, X3D `Viewpoint` / `OrthoViewpoint`)
-//!   in world space, in file order; the first is the file's own view.
-//!   [`SceneData::framing_camera`] gives one that frames the bounds when the
-//!   file has none.
-//!
-//! Scene files come from users: see [`SceneOptions`] for the limits, and
-//! [`SceneError`] for the errors (always the file, and the line where known).
+//! The readers: each scene file format into one format-neutral [`SceneData`]
+//! (what they produce is described in the crate documentation).
 
 mod error;
 mod gltf;
@@ -53,55 +14,14 @@ mod x3d;
 pub use error::{SceneError, SceneErrorKind};
 pub use limits::*;
 
-use crate::{IoError, LoadedImage};
+use crate::format::{SceneFormat, UvOrigin};
 use glam::{DMat3, DMat4, DVec3};
 use parvo_core::{Filter, Wrap};
+use parvo_io::{IoError, LoadedImage};
 use paths::{ByteBudget, Resolver};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-/// The file formats [`load_scene`] reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SceneFormat {
-    /// Wavefront OBJ with MTL material libraries.
-    Obj,
-    /// glTF 2.0, JSON (`.gltf`) with external or data-URI buffers and images.
-    Gltf,
-    /// glTF 2.0, binary container (`.glb`).
-    Glb,
-    /// X3D, XML encoding (`.x3d`).
-    X3d,
-}
-
-impl SceneFormat {
-    pub fn name(self) -> &'static str {
-        match self {
-            SceneFormat::Obj => "obj",
-            SceneFormat::Gltf => "gltf",
-            SceneFormat::Glb => "glb",
-            SceneFormat::X3d => "x3d",
-        }
-    }
-
-    /// Where the format puts v = 0: OBJ and X3D at the bottom row of the
-    /// image, glTF at the top row (as parvo does).
-    pub fn uv_origin(self) -> UvOrigin {
-        match self {
-            SceneFormat::Obj | SceneFormat::X3d => UvOrigin::BottomLeft,
-            SceneFormat::Gltf | SceneFormat::Glb => UvOrigin::TopLeft,
-        }
-    }
-}
-
-/// Where a format's texture coordinate v = 0 lies in the image.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum UvOrigin {
-    /// v = 0 is the top row (parvo, glTF, Vulkan, images as stored).
-    TopLeft,
-    /// v = 0 is the bottom row (OBJ, X3D, OpenGL's texture upload convention).
-    BottomLeft,
-}
 
 /// The one place where a file's texture coordinate becomes parvo's.
 #[inline]
@@ -356,6 +276,7 @@ impl SceneData {
     /// sphere fits a 60 degree field of view along the smaller viewport
     /// dimension, seen from the +z side, a little above (y up), looking at the
     /// centre.
+    #[must_use]
     pub fn framing_camera(&self) -> CameraData {
         let (c, r) = match self.bounds {
             Some(b) => (b.centre(), (0.5 * b.diagonal()).max(1e-6)),
@@ -385,6 +306,7 @@ impl SceneData {
 /// `.gltf`, `.glb`, `.x3d`, any case), or from the content when the extension
 /// is another one; a `.gltf` / `.glb` is read as binary when it starts with
 /// the GLB magic and as JSON otherwise.
+#[must_use = "the loaded scene, or why it could not be loaded"]
 pub fn load_scene(path: &Path, opts: &SceneOptions) -> Result<SceneData, SceneError> {
     let mut budget = ByteBudget { max_file: opts.max_file_bytes, max_total: opts.max_total_bytes, used: 0 };
     let bytes = budget.read(path)?;
@@ -404,10 +326,14 @@ fn detect_format(path: &Path, bytes: &[u8]) -> Result<SceneFormat, SceneError> {
     let head = &bytes[..bytes.len().min(4096)];
     let head_text = String::from_utf8_lossy(head);
     let first = head_text.trim_start_matches('\u{feff}').trim_start().chars().next();
+    match SceneFormat::from_extension(&ext) {
+        Some(SceneFormat::Gltf | SceneFormat::Glb) => {
+            return Ok(if glb_magic { SceneFormat::Glb } else { SceneFormat::Gltf })
+        }
+        Some(f) => return Ok(f),
+        None => {}
+    }
     match ext.as_str() {
-        "obj" => return Ok(SceneFormat::Obj),
-        "x3d" => return Ok(SceneFormat::X3d),
-        "gltf" | "glb" => return Ok(if glb_magic { SceneFormat::Glb } else { SceneFormat::Gltf }),
         "x3dv" | "wrl" | "vrml" => {
             return Err(SceneError::new(
                 SceneErrorKind::Unsupported,
@@ -822,8 +748,8 @@ impl<'o> Builder<'o> {
         let image_opts = self.opts.image;
         let decode = |job: &Job| -> Result<LoadedImage, IoError> {
             match job {
-                Job::File(p) => crate::load_image(p, image_opts),
-                Job::Bytes(name, b) => crate::load_image_bytes(b, Path::new(name), image_opts),
+                Job::File(p) => parvo_io::load_image(p, image_opts),
+                Job::Bytes(name, b) => parvo_io::load_image_bytes(b, Path::new(name), image_opts),
             }
         };
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(jobs.len()).max(1);

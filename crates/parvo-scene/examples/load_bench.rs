@@ -1,4 +1,4 @@
-//! Load time of scene files: `cargo run -p parvo-io --release --example load_bench [FILE...]`.
+//! Load time of scene files: `cargo run -p parvo-scene --release --example load_bench [FILE...]`.
 //!
 //! With no arguments it loads the Sponza atrium (OBJ + MTL + JPEG textures)
 //! and DamagedHelmet (glTF) from `../shared/assets` beside the repository.
@@ -6,7 +6,7 @@
 //! printed, for the whole load (geometry + texture decoding) and for the
 //! geometry alone (`decode_textures: false`).
 
-use parvo_io::{load_scene, SceneOptions};
+use parvo_scene::{load_scene, SceneOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use parvo_core::{Filter, Wrap};
-use parvo_io::{
+use parvo_scene::{
     load_scene, CameraProjection, FovAxis, SceneErrorKind, SceneFormat, SceneOptions, TextureSource, UvOrigin,
 };
 
@@ -163,7 +163,7 @@ fn data_uri_gltf(node0: &str, extra: &str) -> String {
     )
 }
 
-fn check_quad_scene(s: &parvo_io::SceneData) {
+fn check_quad_scene(s: &parvo_scene::SceneData) {
     assert_eq!(s.source_uv_origin, UvOrigin::TopLeft);
     assert_eq!((s.meshes.len(), s.triangle_count(), s.textures.len()), (1, 2, 1));
     let m = &s.meshes[0];
@@ -239,7 +239,7 @@ fn gltf_mirroring_node_and_texture_transform() {
 
 #[test]
 fn gltf_sampler_codes_map_as_documented() {
-    use parvo_io::scene::mapping::gltf_sampler;
+    use parvo_scene::mapping::gltf_sampler;
     let min = [
         (None, Filter::Trilinear, true),
         (Some(9728), Filter::Nearest, false),

@@ -5,13 +5,13 @@
 mod common;
 use common::*;
 use parvo_core::{Filter, Wrap};
-use parvo_io::{
+use parvo_scene::{
     load_scene, CameraProjection, FovAxis, SceneData, SceneErrorKind, SceneFormat, SceneOptions, TextureSource,
     UvOrigin,
 };
 use std::path::Path;
 
-fn load_str(dir: &Path, name: &str, text: &str) -> Result<SceneData, parvo_io::SceneError> {
+fn load_str(dir: &Path, name: &str, text: &str) -> Result<SceneData, parvo_scene::SceneError> {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     load_scene(&p, &SceneOptions::default())
@@ -65,7 +65,7 @@ fn quadrant_scene_shows_every_quad_upright() {
     let i = m.positions.iter().position(|p| p[0] == 0.0 && p[1] == 0.0).unwrap();
     assert_eq!(m.uvs.as_ref().unwrap()[i], [0.0, 1.0]);
     // USE'd quad moved by its Transform; the PixelTexture quad by its own.
-    let xs = |m: &parvo_io::MeshData| m.positions.iter().map(|p| p[0]).fold(f32::MAX, f32::min);
+    let xs = |m: &parvo_scene::MeshData| m.positions.iter().map(|p| p[0]).fold(f32::MAX, f32::min);
     assert_eq!(xs(&s.meshes[1]), 1.5);
     assert_eq!(xs(&s.meshes[2]), 3.0);
     assert!(!s.materials[s.meshes[1].material].double_sided);
@@ -82,7 +82,7 @@ fn quadrant_scene_shows_every_quad_upright() {
     assert!(c.vertical_fov_rad(720, 1280).unwrap() > 0.9);
 }
 
-/// (value, generateMipMaps) -> filter, as documented in parvo_io::scene::mapping.
+/// (value, generateMipMaps) -> filter, as documented in parvo_scene::mapping.
 const MIN_TABLE: [(&str, Filter, Filter); 9] = [
     ("AVG_PIXEL_AVG_MIPMAP", Filter::Trilinear, Filter::Bilinear),
     ("AVG_PIXEL_NEAREST_MIPMAP", Filter::BilinearMipNearest, Filter::Bilinear),
@@ -122,7 +122,7 @@ fn every_texture_properties_value_maps_as_documented() {
             assert_eq!(sm.mipmaps, want.mip_mode() != parvo_core::MipMode::None);
             assert_eq!(sm.max_aniso, 1);
             // The functions agree with the file path.
-            assert_eq!(parvo_io::scene::mapping::x3d_min_filter(v, mips).unwrap().0, want);
+            assert_eq!(parvo_scene::mapping::x3d_min_filter(v, mips).unwrap().0, want);
         }
     }
     for (v, want) in MAG_TABLE {

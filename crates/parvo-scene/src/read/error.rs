@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 /// The kind of a [`SceneError`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum SceneErrorKind {
     /// A file (the scene, a material library, a buffer, a texture) does not exist.
     NotFound,
@@ -31,6 +32,7 @@ pub enum SceneErrorKind {
 }
 
 impl SceneErrorKind {
+    #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             SceneErrorKind::NotFound => "not found",

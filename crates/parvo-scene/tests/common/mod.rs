@@ -1,7 +1,8 @@
 //! Helpers shared by the scene tests.
 #![allow(dead_code)]
 
-use parvo_io::{ImageData, LoadedImage, MeshData, SceneData, SceneError, SceneErrorKind};
+use parvo_io::{ImageData, LoadedImage};
+use parvo_scene::{MeshData, SceneData, SceneError, SceneErrorKind};
 use std::path::{Path, PathBuf};
 
 pub const RED: [u8; 3] = [255, 0, 0];

@@ -3,12 +3,12 @@
 //! them: each test prints why and passes when they are absent.
 
 use parvo_core::{Filter, Wrap};
-use parvo_io::{load_scene, CameraProjection, FovAxis, SceneData, SceneFormat, SceneOptions, TextureSource, UvOrigin};
+use parvo_scene::{load_scene, CameraProjection, FovAxis, SceneData, SceneFormat, SceneOptions, TextureSource, UvOrigin};
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 fn asset(rel: &str) -> Option<PathBuf> {
-    // crates/parvo-io -> repository root -> ../shared/assets
+    // crates/parvo-scene -> repository root -> ../shared/assets
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let p = root.join("../shared/assets").join(rel);
     if p.exists() {

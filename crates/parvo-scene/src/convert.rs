@@ -1,5 +1,5 @@
 //! Scene files (OBJ/MTL, glTF 2.0, X3D) as renderer scenes: the bridge
-//! between `parvo_io::scene` (which reads files into a format-neutral
+//! between the readers (which read files into a format-neutral
 //! [`SceneData`]) and `parvo_raster` (which knows no file formats).
 //!
 //! What the conversion does, and why:
@@ -24,12 +24,14 @@
 //!   spans the smaller viewport dimension, so the renderer camera depends on
 //!   the viewport: [`LoadedScene::camera_for`].
 
-use parvo_core::{Filter, LodParams, Sampler, Texture};
-use parvo_io::{
-    Bounds, CameraData, CameraProjection, IoError, LoadedImage, SceneData, SceneError, SceneErrorKind, SceneFormat,
-    SceneOptions, TextureSource,
+use crate::camera::{fitted_near, renderer_camera, DEFAULT_VIEWPORT};
+use crate::format::SceneFormat;
+use crate::read::{
+    load_scene, Bounds, CameraData, SamplerState, SceneData, SceneError, SceneErrorKind, SceneOptions, TextureSource,
 };
-use parvo_raster::{Camera, Material, Mesh, Projection, Scene};
+use parvo_core::{Filter, LodParams, Sampler, Texture};
+use parvo_io::{IoError, LoadOptions, LoadedImage};
+use parvo_raster::{Camera, Material, Mesh, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -54,8 +56,9 @@ pub struct TextureInfo {
 /// A scene file converted for the renderer, with what the file said about it.
 #[derive(Debug, Clone)]
 pub struct LoadedScene {
-    /// The renderer scene; its camera is [`LoadedScene::camera_for`] a
-    /// landscape viewport (the file's own, or the framing one).
+    /// The renderer scene; its camera is [`LoadedScene::camera_for`] the
+    /// viewport given to [`LoadedScene::set_viewport`], else
+    /// [`DEFAULT_VIEWPORT`] (landscape).
     pub scene: Scene,
     pub source: PathBuf,
     pub format: SceneFormat,
@@ -68,7 +71,7 @@ pub struct LoadedScene {
     pub textures: Vec<TextureInfo>,
     /// What the loader read but did not use, or patched.
     pub warnings: Vec<String>,
-    /// Seconds spent reading and decoding the files (parvo_io::load_scene).
+    /// Seconds spent reading and decoding the files ([`load_scene`]).
     pub read_seconds: f64,
     /// Seconds spent building textures (mip pyramids) and meshes.
     pub convert_seconds: f64,
@@ -77,6 +80,7 @@ pub struct LoadedScene {
 impl LoadedScene {
     /// The camera to render a `width` x `height` viewport with: the file's
     /// first camera, else the framing camera.
+    #[must_use]
     pub fn camera_for(&self, width: u32, height: u32) -> Camera {
         match self.cameras.first() {
             Some(c) => renderer_camera(c, width, height, self.bounds.as_ref()),
@@ -85,6 +89,7 @@ impl LoadedScene {
     }
 
     /// The file's own camera for a `width` x `height` viewport, if it has one.
+    #[must_use]
     pub fn file_camera(&self, width: u32, height: u32) -> Option<Camera> {
         self.cameras.first().map(|c| renderer_camera(c, width, height, self.bounds.as_ref()))
     }
@@ -92,42 +97,30 @@ impl LoadedScene {
     /// The framing camera for a `width` x `height` viewport. Its up is the
     /// world's +y (the same picture as the tilted up orthogonal to the view),
     /// so that `--camera eye=... target=...` from it stays level.
+    #[must_use]
     pub fn framing_camera(&self, width: u32, height: u32) -> Camera {
         Camera { up: [0.0, 1.0, 0.0], ..renderer_camera(&self.framing, width, height, self.bounds.as_ref()) }
     }
-}
 
-/// A file camera as a renderer camera for a `width` x `height` viewport (X3D's
-/// field of view spans the smaller dimension; glTF's is vertical). The near
-/// plane is the file's, else 1/10000 of the scene's diagonal.
-pub fn renderer_camera(c: &CameraData, width: u32, height: u32, bounds: Option<&Bounds>) -> Camera {
-    let f = |a: [f32; 3]| a.map(|x| x as f64);
-    let eye = f(c.position);
-    let fwd = f(c.forward);
-    let target = [eye[0] + fwd[0], eye[1] + fwd[1], eye[2] + fwd[2]];
-    let projection = match c.projection {
-        CameraProjection::Orthographic { half_height, .. } => Projection::Orthographic { height: 2.0 * half_height as f64 },
-        CameraProjection::Perspective { .. } => {
-            let v = c.vertical_fov_rad(width, height).unwrap_or(std::f32::consts::FRAC_PI_3) as f64;
-            Projection::Perspective { fov_y_deg: v.to_degrees().clamp(0.01, 179.0) }
-        }
-    };
-    let diag = bounds.map_or(1.0, |b| b.diagonal() as f64).max(1e-6);
-    let near = match c.znear {
-        Some(n) if n.is_finite() && n > 0.0 => n as f64,
-        _ => diag * 1e-4,
-    };
-    let cam = Camera { eye, target, up: f(c.up), projection, near };
-    if cam.validate().is_ok() {
-        cam
-    } else {
-        // The loaders give unit, orthogonal forward/up; guard anyway.
-        Camera { up: if fwd[1].abs() < 0.9 { [0.0, 1.0, 0.0] } else { [0.0, 0.0, 1.0] }, near: diag * 1e-4, ..cam }
+    /// Make [`Scene::camera`] the one for a `width` x `height` viewport.
+    pub fn set_viewport(&mut self, width: u32, height: u32) {
+        self.scene.camera = self.camera_for(width, height);
+    }
+
+    /// `camera` (moved away from the view it started from: another eye or
+    /// target) with its near plane fitted to the scene's bounds
+    /// ([`fitted_near`]). A file's or the framing camera's near plane is made
+    /// for its own eye: the framing camera's, outside the scene, clips
+    /// everything nearer than the bounding sphere when the eye moves inside.
+    #[must_use]
+    pub fn with_fitted_near(&self, camera: Camera) -> Camera {
+        Camera { near: fitted_near(&camera, self.bounds.as_ref()), ..camera }
     }
 }
 
 /// The sampler a file's sampler state asks for.
-pub fn sampler_from(s: &parvo_io::SamplerState) -> Sampler {
+#[must_use]
+pub fn sampler_from(s: &SamplerState) -> Sampler {
     let filter = if s.mipmaps { s.filter } else { non_mip(s.filter) };
     Sampler {
         filter,
@@ -158,11 +151,12 @@ fn texture_source(s: &TextureSource, scene: &Path, k: usize) -> String {
 }
 
 /// Build a core texture from a decoded image.
-fn build_texture(img: &LoadedImage, srgb: bool, limits: parvo_io::LoadOptions, name: &Path) -> Result<Texture, IoError> {
+fn build_texture(img: &LoadedImage, srgb: bool, limits: LoadOptions, name: &Path) -> Result<Texture, IoError> {
     parvo_io::texture_from_image(img, Some(srgb), limits, name)
 }
 
 /// Convert loaded scene data into a renderer scene.
+#[must_use = "the converted scene, or why it could not be converted"]
 pub fn convert(data: SceneData, opts: &SceneOptions) -> Result<LoadedScene, SceneError> {
     let t0 = Instant::now();
     // Distinct (image, sRGB) pairs, each built once.
@@ -184,8 +178,7 @@ pub fn convert(data: SceneData, opts: &SceneOptions) -> Result<LoadedScene, Scen
     }
     let names: Vec<String> = data.textures.iter().enumerate().map(|(k, t)| texture_source(&t.source, &data.source, k)).collect();
     // Mip pyramids one after the other: each build is already parallel inside
-    // (rayon). Building several at once as well was measured slower on Sponza
-    // (2 cores: median 202 ms vs 161 ms for the whole load, 9 runs each).
+    // (rayon); building several at once as well was measured slower on Sponza.
     let limits = opts.image;
     let built: Vec<Result<Texture, IoError>> =
         jobs.iter().map(|(im, srgb, k)| build_texture(im, *srgb, limits, Path::new(&names[*k]))).collect();
@@ -281,7 +274,7 @@ pub fn convert(data: SceneData, opts: &SceneOptions) -> Result<LoadedScene, Scen
         read_seconds: 0.0,
         convert_seconds: 0.0,
     };
-    loaded.scene.camera = loaded.camera_for(16, 9);
+    loaded.set_viewport(DEFAULT_VIEWPORT.0, DEFAULT_VIEWPORT.1);
     // The loaders checked every index and value; this is the renderer's own
     // guarantee that nothing slipped through (an error here is a parvo bug).
     loaded.scene.validate().map_err(|e| {
@@ -291,18 +284,13 @@ pub fn convert(data: SceneData, opts: &SceneOptions) -> Result<LoadedScene, Scen
     Ok(loaded)
 }
 
-/// Read a scene file (any of the formats parvo_io reads) and convert it.
+/// Read a scene file (any of the [`SceneFormat`]s) and convert it.
+#[must_use = "the loaded scene, or why it could not be loaded"]
 pub fn load(path: &Path, opts: &SceneOptions) -> Result<LoadedScene, SceneError> {
     let t0 = Instant::now();
-    let data = parvo_io::load_scene(path, opts)?;
+    let data = load_scene(path, opts)?;
     let read = t0.elapsed().as_secs_f64();
     let mut s = convert(data, opts)?;
     s.read_seconds = read;
     Ok(s)
-}
-
-/// Whether `name` looks like a scene file parvo reads (by extension).
-pub fn is_scene_file_name(name: &str) -> bool {
-    let ext = Path::new(name).extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
-    matches!(ext.as_deref(), Some("obj" | "gltf" | "glb" | "x3d"))
 }

@@ -1,7 +1,7 @@
 """Load time of the same scene files with trimesh, for comparison with
-`cargo run -p parvo-io --release --example load_bench` (not a test).
+`cargo run -p parvo-scene --release --example load_bench` (not a test).
 
-    python crates/parvo-io/examples/load_bench_trimesh.py [FILE...]
+    python crates/parvo-scene/examples/load_bench_trimesh.py [FILE...]
 
 Defaults to Sponza (OBJ + MTL + JPEG textures) and DamagedHelmet (glTF) in
 ../shared/assets beside the repository. Median of 5 loads after one warm-up;

@@ -4,7 +4,7 @@
 
 mod common;
 use common::*;
-use parvo_io::{load_scene, SceneError, SceneErrorKind, SceneOptions};
+use parvo_scene::{load_scene, SceneError, SceneErrorKind, SceneOptions};
 use std::path::Path;
 use std::time::Instant;
 
