@@ -589,7 +589,7 @@ mod tests {
         // Only the target is left in its folder (no temporary file).
         assert_eq!(std::fs::read_dir(p.parent().unwrap()).unwrap().count(), 1);
         // A folder in the way of the target: an I/O error naming it, the folder untouched.
-        let e = write_bytes_atomic(dir.path().join("a"), b"x").unwrap_err();
+        let e = write_bytes_atomic(&dir.path().join("a"), b"x").unwrap_err();
         assert!(matches!(e, IoError::Io { .. }) && e.path() == dir.path().join("a"), "{e:?}");
         assert!(dir.path().join("a/b/report.json").is_file());
     }
