@@ -28,12 +28,10 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import json
 import os
 import platform
 import statistics
 import sys
-import time
 
 THREADS = 2
 # Thread counts must be fixed before the libraries start their pools.
@@ -44,66 +42,12 @@ os.environ.setdefault("OMP_NUM_THREADS", str(THREADS))
 import numpy as np  # noqa: E402
 
 import parvo  # noqa: E402
+from _common import SETTLE_S, cpu_flags, cpu_model, gl_context, time_round_robin, write_json_atomic  # noqa: E402
 
 FRAME_W, FRAME_H = 1024, 768
 TEX_SIZE = 2048
 MIP_SIZE = 2048
 TOL = 2.0 / 255.0
-
-
-# --- helpers ----------------------------------------------------------------
-SETTLE_S = 0.02  # pause before each timed call: idle worker pools (rayon, OpenCV, llvmpipe) stop spinning
-
-
-def summary(times):
-    return {"median_s": statistics.median(times), "min_s": min(times), "runs_s": times}
-
-
-def time_round_robin(cases, runs):
-    """Time every callable in ``cases`` once per round, ``runs`` rounds, after one warm-up
-    each: slow drifts of machine load then hit every row alike."""
-    for fn in cases.values():
-        fn()
-    times = {k: [] for k in cases}
-    for _ in range(runs):
-        for k, fn in cases.items():
-            time.sleep(SETTLE_S)
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    return {k: summary(v) for k, v in times.items()}
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def cpu_flags():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("flags"):
-                    flags = set(line.split(":", 1)[1].split())
-                    return [x for x in ("avx2", "fma", "avx512f", "avx512bw", "avx512vl") if x in flags]
-    except OSError:
-        pass
-    return []
-
-
-def write_json_atomic(path, obj):
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    tmp = f"{path}.tmp.{os.getpid()}"
-    with open(tmp, "w") as f:
-        json.dump(obj, f, indent=2, sort_keys=False)
-        f.write("\n")
-    os.replace(tmp, path)
 
 
 # --- the frame --------------------------------------------------------------
@@ -185,16 +129,6 @@ _VS = """
 in vec2 pos;
 void main() { gl_Position = vec4(pos, 0.0, 1.0); }
 """
-
-
-def gl_context():
-    try:
-        import moderngl
-
-        return moderngl, moderngl.create_context(standalone=True, backend="egl", require=450)
-    except Exception as e:  # no moderngl / EGL / Mesa
-        print(f"llvmpipe rows skipped: {type(e).__name__}: {e}", file=sys.stderr)
-        return None, None
 
 
 def gl_frame_cases(mgl, ctx, img, uv, dx, dy):
@@ -304,7 +238,7 @@ def main():
     cases = parvo_cases(t, uv, dx, dy)
     cv, cvx = cv2_cases(img, uvf)
     cases.update(cv)
-    mgl, ctx = gl_context()
+    mgl, ctx = gl_context(450)
     read_gl = None
     if ctx is not None:
         glc, read_gl = gl_frame_cases(mgl, ctx, img, uvf, dxf, dyf)
@@ -384,7 +318,7 @@ def main():
         "benchmark": "core",
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": {
-            "cpu_model": cpu_model(),
+            "cpu_model": cpu_model(platform.machine()),
             "cpu_flags": cpu_flags(),
             "logical_cores": os.cpu_count(),
             "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,

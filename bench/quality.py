@@ -68,10 +68,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import quality_peers as peers  # noqa: E402
 import quality_scenes as qs  # noqa: E402
 import quality_truth as qt  # noqa: E402
+from _common import cpu_model, interleaved_times  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RESULTS = os.path.join(HERE, "results")
-SETTLE_S = 0.02
 BASE_PARAMS = {"self", "uv", "duv_dx", "duv_dy", "filter", "wrap", "border", "lod_bias", "min_lod", "max_lod",
                "level", "stats", "out"}
 DEFAULT_SWEEPS = {"max_aniso": [1, 2, 4, 8, 16, 32, 64], "spp": [1, 4, 9, 16, 36, 64, 144, 256],
@@ -113,30 +113,6 @@ def save_fig_atomic(fig, path):
 def srgb_encode(x):
     x = np.clip(x, 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def time_round_robin(cases, runs):
-    for fn in cases.values():
-        fn()
-    times = {k: [] for k in cases}
-    for _ in range(runs):
-        for k, fn in cases.items():
-            time.sleep(SETTLE_S)
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    return times
 
 
 # --- parvo's parameters, discovered at run time --------------------------------
@@ -457,7 +433,7 @@ def run_scene(key, args, overrides, workdir):
             log(f"   {k}: {first:.1f} s per frame, timed once")
             del cases[k]
     log(f"   timing {len(cases)} rows x {args.runs} runs ...")
-    times = time_round_robin(cases, args.runs)
+    times = interleaved_times(cases, args.runs)
     for k, v in times.items():
         rows[k]["time_s"] = statistics.median(v)
         rows[k]["runs_s"] = v
@@ -879,7 +855,7 @@ def main():
     with tempfile.TemporaryDirectory(prefix="parvo-quality-") as wd:
         for key in scenes_order:
             results[key] = run_scene(key, args, overrides, wd)
-    meta = {"date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"), "cpu": cpu_model(),
+    meta = {"date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"), "cpu": cpu_model(platform.machine()),
             "cores": os.cpu_count(), "threads": THREADS, "parvo_version": parvo.__version__,
             "parvo_filters": list(parvo.FILTERS), "parvo_extra_params": extra_params(), "python": sys.version.split()[0],
             "numpy": np.__version__, "size": [args.width, args.height], "runs": args.runs,

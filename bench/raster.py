@@ -38,15 +38,9 @@ Writes bench/results/raster.json (atomically) with the machine and the date.
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
-import json
-import math
 import os
 import platform
-import statistics
-import sys
-import time
 
 THREADS = 2
 os.environ.setdefault("RAYON_NUM_THREADS", str(THREADS))
@@ -57,58 +51,13 @@ import numpy as np  # noqa: E402
 
 import parvo  # noqa: E402
 from parvo import _parvo  # noqa: E402
+from _common import (GL_SRGB8_ALPHA8, MESH_VS, cpu_model, frame_args, gl_context, gl_renderer,  # noqa: E402
+                     mvp_matrix, read_linear_rgb, srgb8_difference, time_round_robin, write_json_atomic)
 
 SCENES = {"cylinder": (512, 128), "tunnel": (128, 512)}
-SETTLE_S = 0.02
-GL_SRGB8_ALPHA8 = 0x8C43
-
-
-def summary(times):
-    return {"median_s": statistics.median(times), "min_s": min(times), "runs_s": times}
-
-
-def time_round_robin(cases, runs):
-    for fn in cases.values():
-        fn()
-    times = {k: [] for k in cases}
-    for _ in range(runs):
-        for k, fn in cases.items():
-            time.sleep(SETTLE_S)
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    return {k: summary(v) for k, v in times.items()}
-
-
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def write_json_atomic(path, obj):
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    tmp = f"{path}.tmp.{os.getpid()}"
-    with open(tmp, "w") as f:
-        json.dump(obj, f, indent=2)
-        f.write("\n")
-    os.replace(tmp, path)
 
 
 # --- OpenGL -----------------------------------------------------------------
-_VS = """
-#version 330
-uniform mat4 mvp;
-in vec3 pos;
-in vec2 uv_in;
-out vec2 uv;
-void main() { uv = uv_in; gl_Position = mvp * vec4(pos, 1.0); }
-"""
 _FS = """
 #version 330
 uniform sampler2D tex;
@@ -116,40 +65,6 @@ in vec2 uv;
 out vec4 colour;
 void main() { colour = vec4(texture(tex, uv).rgb, 1.0); }
 """
-
-
-def gl_context():
-    try:
-        import moderngl
-
-        ctx = moderngl.create_context(standalone=True, backend="egl", require=330)
-        return moderngl, ctx
-    except Exception as e:  # no moderngl / EGL / Mesa
-        print(f"llvmpipe rows skipped: {type(e).__name__}: {e}", file=sys.stderr)
-        return None, None
-
-
-def mvp_matrix(cam: parvo.Camera, w: int, h: int, far: float) -> np.ndarray:
-    """GL's projection x view for parvo's camera (column-major for GL)."""
-    eye, target, up = (np.array(v, np.float64) for v in (cam.eye, cam.target, cam.up))
-    f = target - eye
-    f /= np.linalg.norm(f)
-    r = np.cross(f, up)
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
-    view = np.eye(4)
-    view[0, :3], view[1, :3], view[2, :3] = r, u, -f
-    view[:3, 3] = -view[:3, :3] @ eye
-    n = cam.near
-    t = math.tan(math.radians(cam.fov) / 2)
-    a = w / h
-    proj = np.zeros((4, 4))
-    proj[0, 0] = 1 / (a * t)
-    proj[1, 1] = 1 / t
-    proj[2, 2] = -(far + n) / (far - n)
-    proj[2, 3] = -2 * far * n / (far - n)
-    proj[3, 2] = -1
-    return (proj @ view).astype(np.float32)
 
 
 def gl_cases(mgl, ctx, scene: parvo.Scene, w: int, h: int):
@@ -164,7 +79,7 @@ def gl_cases(mgl, ctx, scene: parvo.Scene, w: int, h: int):
     tex.build_mipmaps()
     tex.filter = (mgl.LINEAR_MIPMAP_LINEAR, mgl.LINEAR)
     tex.repeat_x = tex.repeat_y = True
-    prog = ctx.program(vertex_shader=_VS, fragment_shader=_FS)
+    prog = ctx.program(vertex_shader=MESH_VS, fragment_shader=_FS)
     prog["mvp"].write(mvp_matrix(scene.camera, w, h, 1000.0).T.copy().tobytes())
     prog["tex"].value = 0
     vbo = ctx.buffer(np.concatenate([pos, uv], 1).astype(np.float32).tobytes())
@@ -187,27 +102,13 @@ def gl_cases(mgl, ctx, scene: parvo.Scene, w: int, h: int):
             ctx.finish()
         return draw
 
-    def read_linear():
-        raw = fbos["rgba32f"].read(components=4, dtype="f4")
-        return np.flipud(np.frombuffer(raw, np.float32).reshape(h, w, 4))[..., :3]
-
-    return {f"llvmpipe/{k}": draw_into(f) for k, f in fbos.items()}, read_linear
+    return {f"llvmpipe/{k}": draw_into(f) for k, f in fbos.items()}, lambda: read_linear_rgb(fbos["rgba32f"], w, h)
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", type=int, default=7)
-    ap.add_argument("--size", default="1280x720")
-    ap.add_argument("--out", default="bench/results/raster.json")
-    args = ap.parse_args()
-    runs = max(5, args.runs)
-    w, h = (int(x) for x in args.size.lower().split("x"))
-    mgl, ctx = gl_context()
-    renderer = None
-    if ctx is not None:
-        renderer = ctx.info.get("GL_RENDERER", "?")
-        if "llvmpipe" not in renderer:
-            print(f"note: the GL renderer is {renderer!r}, not llvmpipe", file=sys.stderr)
+    args, runs, w, h = frame_args(__doc__, "bench/results/raster.json")
+    mgl, ctx = gl_context(330)
+    renderer = gl_renderer(ctx)
     results = {}
     for name, tess in SCENES.items():
         scene = parvo.scenes.builtin(name, tessellation=tess)
@@ -232,9 +133,7 @@ def main():
             row["ratio_native_over_llvmpipe"] = nm / gm
             row["ratio_parvo_over_llvmpipe_rgba8"] = pm / g8
             line += f"   llvmpipe rgba32f {gm * 1e3:7.2f} ms  rgba8 {g8 * 1e3:7.2f} ms   ratio {pm / gm:.2f} (native {nm / gm:.2f})"
-            ours = parvo.to_srgb8(parvo.render(scene, w, h, filter="trilinear", legend=False)).astype(np.int16)
-            theirs = parvo.to_srgb8(read()).astype(np.int16)
-            d = np.abs(ours - theirs).max(axis=-1)
+            d = srgb8_difference(parvo.render(scene, w, h, filter="trilinear", legend=False), read())
             row["agree_within_2_of_255"] = float((d <= 2).mean())
             row["agree_within_8_of_255"] = float((d <= 8).mean())
             line += f"\n  same picture: {row['agree_within_2_of_255'] * 100:.1f} % of pixels within 2/255, " \
@@ -244,7 +143,7 @@ def main():
     out = {
         "what": "whole 1280x720 frames of a dense textured mesh, trilinear, 2 threads; see bench/raster.py",
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
+        "machine": {"cpu": cpu_model("unknown"), "cores": os.cpu_count(), "platform": platform.platform(),
                     "python": platform.python_version()},
         "versions": {"parvo": parvo.__version__, "numpy": np.__version__,
                      "moderngl": getattr(mgl, "__version__", None) if mgl else None, "gl_renderer": renderer},

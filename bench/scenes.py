@@ -44,16 +44,12 @@ agree within 8/255. Writes bench/results/scenes.json and scenes.md (atomically).
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
-import json
-import math
 import os
 import platform
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 THREADS = 2
@@ -72,8 +68,8 @@ SPONZA = ASSETS / "sponza" / "sponza.obj"
 HELMET = ASSETS / "gltf" / "2.0" / "DamagedHelmet" / "glTF" / "DamagedHelmet.gltf"
 
 sys.path.insert(0, str(REPO / "bench"))
-from raster import (GL_SRGB8_ALPHA8, cpu_model, gl_context, mvp_matrix, time_round_robin,  # noqa: E402
-                    write_json_atomic)
+from _common import (GL_SRGB8_ALPHA8, MESH_VS, cpu_model, frame_args, gl_context, gl_renderer,  # noqa: E402
+                     mvp_matrix, read_linear_rgb, srgb8_difference, time_round_robin, write_json_atomic)
 
 
 def uptime():
@@ -105,14 +101,6 @@ def trimesh_loader(path):
     return load, trimesh.__version__
 
 
-_VS = """
-#version 330
-uniform mat4 mvp;
-in vec3 pos;
-in vec2 uv_in;
-out vec2 uv;
-void main() { uv = uv_in; gl_Position = mvp * vec4(pos, 1.0); }
-"""
 _FS = """
 #version 330
 uniform sampler2D tex;
@@ -127,7 +115,7 @@ void main() { colour = vec4(textured ? base * texture(tex, uv).rgb : base, 1.0);
 def gl_sponza(mgl, ctx, scene, cam, w, h):
     from PIL import Image
 
-    prog = ctx.program(vertex_shader=_VS, fragment_shader=_FS)
+    prog = ctx.program(vertex_shader=MESH_VS, fragment_shader=_FS)
     prog["mvp"].write(mvp_matrix(cam, w, h, 1000.0).T.copy().tobytes())
     prog["tex"].value = 0
     texs = []
@@ -166,11 +154,7 @@ def gl_sponza(mgl, ctx, scene, cam, w, h):
             vao.render(mgl.TRIANGLES)
         ctx.finish()
 
-    def read_linear():
-        raw = fbo.read(components=4, dtype="f4")
-        return np.flipud(np.frombuffer(raw, np.float32).reshape(h, w, 4))[..., :3]
-
-    return draw, read_linear
+    return draw, lambda: read_linear_rgb(fbo, w, h)
 
 
 def ms(x):
@@ -178,13 +162,7 @@ def ms(x):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", type=int, default=7)
-    ap.add_argument("--size", default="1280x720")
-    ap.add_argument("--out", default="bench/results/scenes.json")
-    args = ap.parse_args()
-    runs = max(5, args.runs)
-    w, h = (int(x) for x in args.size.lower().split("x"))
+    args, runs, w, h = frame_args(__doc__, "bench/results/scenes.json")
     if not SPONZA.exists() or not HELMET.exists():
         sys.exit(f"bench/scenes.py: the shared assets are absent ({ASSETS})")
     load_before = uptime()
@@ -234,12 +212,9 @@ def main():
         "parvo/render": lambda: parvo.render(scene, w, h, camera=cam, filter="trilinear", legend=False),
         "parvo/native": lambda: _parvo._bench_render(native_scene._core, w, h, "trilinear", 1),
     }
-    mgl, ctx = gl_context()
-    renderer, read = None, None
+    mgl, ctx = gl_context(330)
+    renderer, read = gl_renderer(ctx), None
     if ctx is not None:
-        renderer = ctx.info.get("GL_RENDERER", "?")
-        if "llvmpipe" not in renderer:
-            print(f"note: the GL renderer is {renderer!r}, not llvmpipe", file=sys.stderr)
         draw, read = gl_sponza(mgl, ctx, scene, cam, w, h)
         fcases["llvmpipe/rgba32f"] = draw
     ft = time_round_robin(fcases, runs)
@@ -250,9 +225,7 @@ def main():
         gm = ft["llvmpipe/rgba32f"]["median_s"]
         frame["ratio_parvo_over_llvmpipe"] = pm / gm
         frame["ratio_native_over_llvmpipe"] = nm / gm
-        ours = parvo.to_srgb8(parvo.render(scene, w, h, camera=cam, filter="trilinear", legend=False)).astype(np.int16)
-        theirs = parvo.to_srgb8(read()).astype(np.int16)
-        d = np.abs(ours - theirs).max(axis=-1)
+        d = srgb8_difference(parvo.render(scene, w, h, camera=cam, filter="trilinear", legend=False), read())
         frame["agree_within_8_of_255"] = float((d <= 8).mean())
         frame["agree_within_2_of_255"] = float((d <= 2).mean())
         line += f"   llvmpipe {ms(gm)}   ratio {pm / gm:.2f} (native {nm / gm:.2f}); " \
@@ -264,7 +237,7 @@ def main():
     out = {
         "what": "scene-file load time vs trimesh; Sponza frame vs llvmpipe; 2 threads; see bench/scenes.py",
         "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
+        "machine": {"cpu": cpu_model("unknown"), "cores": os.cpu_count(), "platform": platform.platform(),
                     "python": platform.python_version(), "uptime_before": load_before, "uptime_after": load_after},
         "versions": {"parvo": parvo.__version__, "numpy": np.__version__, "trimesh": tm_version,
                      "moderngl": getattr(mgl, "__version__", None) if mgl else None, "gl_renderer": renderer},
