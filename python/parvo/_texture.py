@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Generic, Optional, Sequence, Tuple, TypeVar, Union, overload
 
 import numpy as np
 
@@ -65,6 +65,41 @@ def _int_in(name: str, value: Any, lo: int, hi: int) -> int:
     if not lo <= int(value) <= hi:
         raise InvalidArgumentError(f"{name}: {value} out of range; accepted {lo}..{hi}")
     return int(value)
+
+
+_T = TypeVar("_T")
+
+
+class _FromCore(Generic[_T]):
+    """A read-only attribute of a wrapper class: its extension object's (``self._core``)
+    attribute of the same name (or ``core_name``), converted to a plain Python value."""
+
+    def __init__(self, convert: Callable[[Any], _T], doc: Optional[str] = None, *,
+                 core_name: Optional[str] = None) -> None:
+        self._convert = convert
+        self._core_name = core_name
+        self._name = core_name
+        self.__doc__ = doc
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._name = name
+        if self._core_name is None:
+            self._core_name = name
+
+    @overload
+    def __get__(self, obj: None, owner: Optional[type] = None) -> "_FromCore[_T]": ...
+
+    @overload
+    def __get__(self, obj: object, owner: Optional[type] = None) -> _T: ...
+
+    def __get__(self, obj: Optional[object], owner: Optional[type] = None) -> Union["_FromCore[_T]", _T]:
+        if obj is None:
+            return self
+        return self._convert(getattr(getattr(obj, "_core"), str(self._core_name)))
+
+    def __set__(self, obj: object, value: Any) -> None:
+        # A data descriptor, as a property without a setter: no instance attribute shadows it.
+        raise AttributeError(f"property {self._name!r} of {type(obj).__name__!r} object has no setter")
 
 
 class _SamplerParams:
@@ -234,40 +269,13 @@ class Texture:
         self._grey2d = False
         return self
 
-    @property
-    def width(self) -> int:
-        """Level-0 width in texels."""
-        return int(self._core.width)
-
-    @property
-    def height(self) -> int:
-        """Level-0 height in texels."""
-        return int(self._core.height)
-
-    @property
-    def channels(self) -> int:
-        """Channels per texel (1..4); every sample returns this many."""
-        return int(self._core.channels)
-
-    @property
-    def srgb(self) -> bool:
-        """Whether the colour channels are stored sRGB-encoded."""
-        return bool(self._core.srgb)
-
-    @property
-    def level_count(self) -> int:
-        """Number of mip levels, down to 1 x 1."""
-        return int(self._core.level_count)
-
-    @property
-    def dtype(self) -> "np.dtype[Any]":
-        """Storage type of the texels (uint8, uint16 or float32)."""
-        return np.dtype(self._core.dtype)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes of texel storage for the whole pyramid."""
-        return int(self._core.storage_bytes)
+    width = _FromCore(int, "Level-0 width in texels.")
+    height = _FromCore(int, "Level-0 height in texels.")
+    channels = _FromCore(int, "Channels per texel (1..4); every sample returns this many.")
+    srgb = _FromCore(bool, "Whether the colour channels are stored sRGB-encoded.")
+    level_count = _FromCore(int, "Number of mip levels, down to 1 x 1.")
+    dtype: "_FromCore[np.dtype[Any]]" = _FromCore(np.dtype, "Storage type of the texels (uint8, uint16 or float32).")
+    nbytes = _FromCore(int, "Bytes of texel storage for the whole pyramid.", core_name="storage_bytes")
 
     def level_size(self, k: int) -> Tuple[int, int]:
         """(width, height) of level ``k``."""

@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _parvo
-from ._texture import FILTERS, WRAPS, Texture, _border, _check_name, _finite, _wraps
+from ._texture import FILTERS, WRAPS, Texture, _border, _check_name, _finite, _FromCore, _wraps
 
 RENDER_MODES: Tuple[str, ...] = tuple(_parvo.RENDER_MODES)
 """Render modes: texture, uv, lod, levels, aniso, cost."""
@@ -243,9 +243,7 @@ class Scene:
         """An independent copy (textures are shared, they are immutable)."""
         return Scene._wrap(self._core.copy())
 
-    @property
-    def name(self) -> str:
-        return str(self._core.name)
+    name = _FromCore(str)
 
     @property
     def camera(self) -> Camera:
@@ -254,6 +252,9 @@ class Scene:
 
     @camera.setter
     def camera(self, camera: Camera) -> None:
+        self._set_camera(camera)
+
+    def _set_camera(self, camera: Camera) -> None:
         if not isinstance(camera, Camera):
             raise TypeError(f"camera: expected a parvo.Camera, got {type(camera).__name__}")
         self._core.set_camera(camera._to_core())
@@ -268,25 +269,11 @@ class Scene:
     def background(self, colour: Sequence[float]) -> None:
         self._core.set_background(_vec3("background", colour))
 
-    @property
-    def triangle_count(self) -> int:
-        return int(self._core.triangle_count)
-
-    @property
-    def vertex_count(self) -> int:
-        return int(self._core.vertex_count)
-
-    @property
-    def mesh_count(self) -> int:
-        return int(self._core.mesh_count)
-
-    @property
-    def material_count(self) -> int:
-        return int(self._core.material_count)
-
-    @property
-    def texture_count(self) -> int:
-        return int(self._core.texture_count)
+    triangle_count = _FromCore(int)
+    vertex_count = _FromCore(int)
+    mesh_count = _FromCore(int)
+    material_count = _FromCore(int)
+    texture_count = _FromCore(int)
 
     def texture(self, k: int) -> Texture:
         """Texture ``k`` of the scene."""
@@ -382,8 +369,8 @@ class Scene:
                 f"{self.material_count} materials, {self.texture_count} textures)")
 
 
-SCENE_FILE_FORMATS: Tuple[str, ...] = ("obj", "gltf", "glb", "x3d")
-"""Formats ``load_scene`` reads (``SceneFile.format``)."""
+SCENE_FILE_FORMATS: Tuple[str, ...] = tuple(_parvo.SCENE_FILE_FORMATS)
+"""Formats ``load_scene`` reads (``SceneFile.format``), which are also their file extensions."""
 
 
 def _file_camera(d: Dict[str, Any], width: int, height: int) -> Camera:
@@ -431,9 +418,7 @@ class SceneFile(Scene):
 
     @camera.setter
     def camera(self, camera: Camera) -> None:
-        if not isinstance(camera, Camera):
-            raise TypeError(f"camera: expected a parvo.Camera, got {type(camera).__name__}")
-        self._core.set_camera(camera._to_core())
+        self._set_camera(camera)
         self._info["camera_assigned"] = True
 
     @property

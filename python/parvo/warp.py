@@ -48,8 +48,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _parvo
-from ._parvo import InvalidArgumentError, TooLargeError, UnknownNameError
-from ._texture import FILTERS, WRAPS, Texture, _SamplerParams
+from ._parvo import InvalidArgumentError, TooLargeError
+from ._texture import FILTERS, WRAPS, Texture, _SamplerParams, _check_name
 
 __all__ = ["remap", "warp_perspective", "warp_affine", "map_jacobian", "BORDERS", "DEFAULT_FILTER",
            "MAX_OUTPUT_PIXELS"]
@@ -94,23 +94,13 @@ _SCALE = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0, np.dtype(np.f
 # ----------------------------------------------------------------------------------------------
 
 def _check_filter(filter: Any) -> str:
-    if not isinstance(filter, str):
-        raise TypeError(f"filter: expected a string, one of {', '.join(FILTERS)}; got {type(filter).__name__}")
-    if filter not in FILTERS:
-        raise UnknownNameError(f"filter: unknown name {filter!r}; accepted: {', '.join(FILTERS)}")
-    return filter
+    return _check_name("filter", filter, FILTERS)
 
 
 def _check_border(border: Any) -> Tuple[str, bool]:
     """(wrap mode, reflect the source points first) of a ``border`` name."""
-    names = BORDERS + WRAPS
-    if not isinstance(border, str):
-        raise TypeError(f"border: expected a string, one of {', '.join(names)}; got {type(border).__name__}")
-    if border in _BORDER_TO_WRAP:
-        return _BORDER_TO_WRAP[border]
-    if border in WRAPS:
-        return border, False
-    raise UnknownNameError(f"border: unknown name {border!r}; accepted: {', '.join(names)}")
+    name = _check_name("border", border, BORDERS + WRAPS)
+    return _BORDER_TO_WRAP.get(name, (name, False))
 
 
 class _Source:
