@@ -11,26 +11,7 @@ from parvo import _parvo
 from parvo import warp as pw
 
 import warp_reference as wref  # tests/python is on sys.path under pytest's default import mode
-
-
-def homography_maps(M, rows, cols, dtype=np.float64):
-    r, c = np.mgrid[0:rows, 0:cols].astype(np.float64)
-    w = M[2, 0] * c + M[2, 1] * r + M[2, 2]
-    return (((M[0, 0] * c + M[0, 1] * r + M[0, 2]) / w).astype(dtype),
-            ((M[1, 0] * c + M[1, 1] * r + M[1, 2]) / w).astype(dtype))
-
-
-def homography_jacobian(M, rows, cols):
-    r, c = np.mgrid[0:rows, 0:cols].astype(np.float64)
-    w = M[2, 0] * c + M[2, 1] * r + M[2, 2]
-    x = (M[0, 0] * c + M[0, 1] * r + M[0, 2]) / w
-    y = (M[1, 0] * c + M[1, 1] * r + M[1, 2]) / w
-    j = np.empty((rows, cols, 2, 2))
-    j[..., 0, 0] = (M[0, 0] - x * M[2, 0]) / w
-    j[..., 0, 1] = (M[0, 1] - x * M[2, 1]) / w
-    j[..., 1, 0] = (M[1, 0] - y * M[2, 0]) / w
-    j[..., 1, 1] = (M[1, 1] - y * M[2, 1]) / w
-    return j
+from homography import homography_jacobian, homography_maps
 
 
 def smooth_maps(rng, rows, cols, dtype=np.float64):

@@ -15,6 +15,7 @@ import parvo
 from parvo import warp as pw
 
 import warp_reference as wref  # the numpy model (tests/python is on sys.path under pytest)
+from homography import homography_jacobian, homography_maps
 
 
 def present(*names):
@@ -41,26 +42,6 @@ def srgb_decode(c):
 
 def srgb_encode(x):
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(np.maximum(x, 0), 1 / 2.4) - 0.055)
-
-
-def homography_maps(M, rows, cols, dtype=np.float64):
-    """Source pixel coordinates of each output pixel under the output-to-source homography M."""
-    r, c = np.mgrid[0:rows, 0:cols].astype(np.float64)
-    p = M @ np.stack([c.ravel(), r.ravel(), np.ones(c.size)])
-    return (p[0] / p[2]).reshape(rows, cols).astype(dtype), (p[1] / p[2]).reshape(rows, cols).astype(dtype)
-
-
-def homography_jacobian(M, rows, cols):
-    """d(x, y)/d(col, row) of the homography, in closed form (independent of parvo)."""
-    x, y = homography_maps(M, rows, cols)
-    r, c = np.mgrid[0:rows, 0:cols].astype(np.float64)
-    w = M[2, 0] * c + M[2, 1] * r + M[2, 2]
-    j = np.empty((rows, cols, 2, 2))
-    j[..., 0, 0] = (M[0, 0] - x * M[2, 0]) / w
-    j[..., 0, 1] = (M[0, 1] - x * M[2, 1]) / w
-    j[..., 1, 0] = (M[1, 0] - y * M[2, 0]) / w
-    j[..., 1, 1] = (M[1, 1] - y * M[2, 1]) / w
-    return j
 
 
 def cv2_linear_model(img, mx, my, cval):
