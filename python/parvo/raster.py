@@ -369,8 +369,8 @@ class Scene:
                 f"{self.material_count} materials, {self.texture_count} textures)")
 
 
-SCENE_FILE_FORMATS: Tuple[str, ...] = ("obj", "gltf", "glb", "x3d")
-"""Formats ``load_scene`` reads (``SceneFile.format``)."""
+SCENE_FILE_FORMATS: Tuple[str, ...] = tuple(_parvo.SCENE_FILE_FORMATS)
+"""Formats ``load_scene`` reads (``SceneFile.format``), which are also their file extensions."""
 
 
 def _file_camera(d: Dict[str, Any], width: int, height: int) -> Camera:

@@ -1,8 +1,5 @@
 //! The named filters (see docs/vocabulary.md) and what each one is made of.
 
-use crate::error::{Error, Result};
-use std::fmt;
-use std::str::FromStr;
 
 /// A texture filter, named as in `parvo.FILTERS` (vocabulary order).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -1,9 +1,6 @@
 //! Wrap modes as the Vulkan specification defines them (section "Texel
 //! Coordinate Wrapping"), applied to integer texel indices.
 
-use crate::error::{Error, Result};
-use std::fmt;
-use std::str::FromStr;
 
 /// How a texel index outside [0, size) is brought back in, per axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -6,6 +6,9 @@ use parvo_core::*;
 mod common;
 use common::{f32_tex, sample as run, Rng};
 
+const FOOTPRINT: [Filter; 5] = [Filter::Aniso, Filter::AnisoEllipse, Filter::Ewa, Filter::Sat, Filter::Supersample];
+
+/// Random derivatives from far below a texel to far above, with the degenerate cases mixed in.
 fn derivs(r: &mut Rng, n: usize) -> (Vec<[f32; 2]>, Vec<[f32; 2]>) {
     let one = |r: &mut Rng, k: usize| -> [f32; 2] {
         match k % 23 {

@@ -121,15 +121,14 @@ pub(crate) fn io_error(e: &parvo_io::IoError) -> PyErr {
     Python::with_gil(|py| error(py, c, e.to_string(), None))
 }
 
-/// A parvo-io scene error as raster.rs's `load_scene_file` should raise it:
+/// A scene file error as `load_scene_file` raises it:
 /// MissingFileError (a FileNotFoundError), FileError (an OSError) for other
 /// operating-system errors, SceneError (a ValueError) for everything else;
 /// the message as today's, `FILE:LINE:COL: MESSAGE (kind)`.
-#[allow(dead_code)] // adopted by raster.rs at the merge
-pub(crate) fn scene_error(e: &parvo_io::SceneError) -> PyErr {
+pub(crate) fn scene_error(e: &parvo_scene::SceneError) -> PyErr {
     let c = match e.kind {
-        parvo_io::SceneErrorKind::NotFound => Class::MissingFile,
-        parvo_io::SceneErrorKind::Io => Class::File,
+        parvo_scene::SceneErrorKind::NotFound => Class::MissingFile,
+        parvo_scene::SceneErrorKind::Io => Class::File,
         _ => Class::Scene,
     };
     Python::with_gil(|py| error(py, c, format!("{e} ({})", e.kind.name()), None))

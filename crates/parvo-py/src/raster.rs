@@ -14,12 +14,11 @@ use parvo_raster::{
     render_scene, Camera, Cull, Derivatives, GBuffer, Material, Mesh, Mode, Projection, RasterOptions, RenderOptions,
     Scene, NO_ID,
 };
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 fn verr(m: impl Into<String>) -> PyErr {
-    PyValueError::new_err(m.into())
+    crate::arg_err(m)
 }
 
 /// (eye, target, up, projection, fov-or-height, near)
@@ -637,14 +636,7 @@ fn load_scene_file<'py>(
     }
     let p = path.clone();
     let r = guarded(py, move || parvo_scene::load(&p, &opts))?;
-    let mut f = r.map_err(|e| {
-        let msg = format!("{e} ({})", e.kind.name());
-        match e.kind {
-            parvo_scene::SceneErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
-            parvo_scene::SceneErrorKind::Io => PyOSError::new_err(msg),
-            _ => PyValueError::new_err(msg),
-        }
-    })?;
+    let mut f = r.map_err(|e| crate::errors::scene_error(&e))?;
     f.set_viewport(vw, vh);
     let d = PyDict::new(py);
     d.set_item("format", f.format.name())?;
@@ -689,7 +681,7 @@ fn _bench_load_scene(py: Python<'_>, path: std::path::PathBuf, repeats: usize) -
         t.sort_by(|a, b| a.total_cmp(b));
         Ok(t[t.len() / 2])
     })?;
-    r.map_err(PyValueError::new_err)
+    r.map_err(verr)
 }
 
 /// Register the renderer's functions and classes on the extension module.

@@ -58,8 +58,6 @@ use crate::gbuffer::{GBand, GBuffer, NO_ID};
 use crate::scene::Scene;
 use parvo_core::{Error, Result};
 use rayon::prelude::*;
-use std::fmt;
-use std::str::FromStr;
 
 /// Sub-pixel precision of vertex positions (bits).
 pub const SUBPIXEL_BITS: u32 = 8;

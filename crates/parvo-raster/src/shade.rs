@@ -32,8 +32,6 @@ use parvo_core::{
     choose_levels, srgb, strata, Axes, Backend, Error, Filter, LevelChoice, Lod, MipMode, Result, Sampler, Stats, Texture, Wrap,
 };
 use rayon::prelude::*;
-use std::fmt;
-use std::str::FromStr;
 
 /// What a frame shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

@@ -3,7 +3,7 @@
 use glam::DVec3;
 use parvo_core::{Filter, LodParams, Sampler, Texture, TextureOptions, Wrap};
 use parvo_raster::{
-    rasterize, scenes, Camera, Cull, Derivatives, GBuffer, Material, Mesh, PlaneScene, Prepared, Projection,
+    rasterize, scenes, Camera, Cull, Derivatives, GBuffer, Material, Mesh, PlaneScene, Prepared,
     RasterOptions, Scene, NO_ID,
 };
 use std::sync::Arc;

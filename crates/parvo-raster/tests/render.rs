@@ -4,7 +4,7 @@ use parvo_core::{srgb, Filter, Sampler, Texture, TextureOptions, Wrap};
 use parvo_core::strata;
 use parvo_raster::shade::{anisotropy, heat, nearest_level, turbo, LEVEL_COLOURS_SRGB8, LOD_RAMP_MIN, VIS_BACKGROUND_SRGB8};
 use parvo_raster::{
-    linear_to_srgb8_image, render_scene, scenes, Camera, Derivatives, Material, Mesh, Mode, PlaneScene, Projection,
+    linear_to_srgb8_image, render_scene, scenes, Camera, Derivatives, Material, Mesh, Mode, PlaneScene,
     RenderOptions, Rendered, Scene,
 };
 use std::sync::Arc;

@@ -24,7 +24,7 @@
 //!   renormalised, and a mirroring transform (negative determinant) reverses
 //!   the triangle winding so that front faces stay counter-clockwise;
 //! * **texture coordinates in parvo's convention**: normalised, with v = 0 at
-//!   the *top* row of the stored image (`shared/docs/mission.md`). OBJ and X3D
+//!   the *top* row of the stored image (docs/conventions.md). OBJ and X3D
 //!   put v = 0 at the bottom row ([`SceneFormat::uv_origin`] says so, and
 //!   [`SceneData::source_uv_origin`] records it); their v is flipped to 1 - v
 //!   exactly once, in one place (the private `uv_to_parvo`, called only while

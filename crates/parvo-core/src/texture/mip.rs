@@ -18,10 +18,7 @@
 //! repeated). Their negative lobes sharpen the levels; values may leave [0, 1]
 //! (float textures keep them, 8- and 16-bit storage clamps).
 
-use crate::error::{Error, Result};
 use rayon::prelude::*;
-use std::fmt;
-use std::str::FromStr;
 
 /// The low-pass filter used to build the pyramid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

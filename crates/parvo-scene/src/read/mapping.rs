@@ -1,5 +1,5 @@
 //! How each format's sampler state maps onto parvo's filters and wrap modes
-//! (names as in `shared/docs/vocabulary.md`).
+//! (names as in docs/vocabulary.md).
 //!
 //! parvo's named filters choose the reconstruction for minification *and*
 //! magnification together (`nearest-mip-*` magnify with nearest, the others

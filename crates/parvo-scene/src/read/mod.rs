@@ -799,14 +799,9 @@ impl<'o> Builder<'o> {
     }
 }
 
-/// sRGB-encoded display value to linear (the sRGB transfer function).
+/// An sRGB-encoded colour value from a file to linear, clamped to [0, 1] first.
 pub(crate) fn srgb_to_linear(c: f32) -> f32 {
-    let c = c.clamp(0.0, 1.0);
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
+    parvo_core::srgb::srgb_to_linear(c.clamp(0.0, 1.0))
 }
 
 /// Row-major 3x3 affine uv transform applied to a uv.
