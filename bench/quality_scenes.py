@@ -1,7 +1,7 @@
 """Analytic scenes for bench/quality.py: per-pixel uv with exact derivatives, and
 exact uv at any sub-pixel point (for the supersampled ground truth).
 
-Conventions (shared/docs/mission.md): pixel (i, j) has its centre at (i + 0.5,
+Conventions (docs/conventions.md): pixel (i, j) has its centre at (i + 0.5,
 j + 0.5), row 0 at the top; uv normalised, texel (i, j) centred at
 ((i + .5)/W, (j + .5)/H); derivatives in normalised uv per pixel.
 

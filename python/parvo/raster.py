@@ -13,8 +13,7 @@ The G-buffer is made the way GPUs make it: pixels are shaded in 2x2 quads
 and d/dx, d/dy are differences inside the quad (``derivatives="quad"``, the
 fine variant; ``"quad-coarse"``; or ``"analytic"``, the exact derivatives of
 the perspective-correct uv). Any sampler can consume it: the uv and
-derivatives are in normalised texture units per pixel (mission.md,
-"Conventions"), row 0 is the top of the image.
+derivatives are in normalised texture units per pixel (docs/conventions.md), row 0 is the top of the image.
 """
 
 from __future__ import annotations
@@ -216,7 +215,7 @@ class Scene:
     ...); parametric surfaces from ``parvo.Surface(...).scene()``. An empty
     scene has one material, index 0: white, untextured, double-sided.
 
-    Texture coordinates follow mission.md: normalised, v = 0 at the top row
+    Texture coordinates follow docs/conventions.md: normalised, v = 0 at the top row
     of the image. Triangles are counter-clockwise seen from their front.
     Colours (base colour, background) are linear RGB.
     """

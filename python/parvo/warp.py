@@ -12,12 +12,11 @@ Conventions (all three functions):
 * Pixel coordinates as OpenCV: pixel (col, row) has its centre at the
   integers (col, row); x runs along columns, y along rows, row 0 at the top.
   Source pixel coordinates (x, y) become parvo's normalised texture
-  coordinates u = (x + 0.5) / W, v = (y + 0.5) / H (mission.md,
-  "Conventions"), and the Jacobian d(x, y)/d(col, row) becomes the sampler's
+  coordinates u = (x + 0.5) / W, v = (y + 0.5) / H (docs/conventions.md), and the Jacobian d(x, y)/d(col, row) becomes the sampler's
   derivatives duv_dx = (dx/dcol / W, dy/dcol / H), duv_dy = (dx/drow / W,
   dy/drow / H).
 * ``border`` takes numpy / scikit-image names (``numpy.pad``'s modes),
-  mapped onto parvo's wrap modes (vocabulary.md): ``constant`` =
+  mapped onto parvo's wrap modes (docs/vocabulary.md): ``constant`` =
   ``clamp-to-border`` with ``cval``, ``edge`` = ``clamp-to-edge``, ``wrap`` =
   ``repeat``, ``symmetric`` = ``mirrored-repeat`` (the edge pixel repeated,
   ``cba|abc|cba``: cv2's ``BORDER_REFLECT``), and ``reflect`` as numpy's

@@ -1,5 +1,5 @@
-"""`parvo lecture`: every figure of the source lecture (../shared/seed/
-lecture-texture-filtering.pt.md), recomputed by parvo, as one page.
+"""`parvo lecture`: every figure of the source lecture (restated in
+docs/conventions.md), recomputed by parvo, as one page.
 
     from parvo.lecture import Options, build
     build(Options(out=Path("lecture")))            # lecture/index.html, figures.json, fig*.png

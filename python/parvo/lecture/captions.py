@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Dict, Tuple
 
-#: The lecture's slide titles, as written in ../shared/seed/lecture-texture-filtering.pt.md.
+#: The lecture's slide titles, as written in the source lecture (docs/conventions.md).
 SLIDE_TITLES: Dict[int, str] = {
     1: "Curva parametrizada",
     2: "Superfície parametrizada",
