@@ -6,7 +6,7 @@ and run with the ``parvo`` command of this environment in a temporary folder,
 at smaller sizes and sample counts where that changes nothing but the time.
 Placeholders are filled in: IMAGE and brick.png with a test texture, DIR and
 FILE with paths in the folder, Duck.gltf and the Sponza path with the shared
-assets (skipped where absent), scene.x3d with parvo-io's test scene. A command
+assets (skipped where absent), scene.x3d with parvo-scene's test scene. A command
 the README gains without a check here fails ``test_every_command_is_checked``.
 """
 
@@ -33,7 +33,7 @@ README = REPO / "README.md"
 ASSETS = REPO.parent / "shared" / "assets"
 SPONZA = ASSETS / "sponza" / "sponza.obj"
 DUCK = ASSETS / "gltf" / "2.0" / "Duck" / "glTF" / "Duck.gltf"
-X3D = REPO / "crates" / "parvo-io" / "tests" / "data" / "quadrants.x3d"
+X3D = REPO / "crates" / "parvo-scene" / "tests" / "data" / "quadrants.x3d"
 
 
 def blocks(lang: str) -> List[str]:

@@ -4,16 +4,8 @@ use parvo_io::{load_image, write_png_atomic, ImageData, LoadOptions};
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn parvo(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parvo")).args(args).current_dir(dir).output().expect("run parvo")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{parvo, stdout, stderr};
 
 fn u8_data(p: &Path) -> (u32, u32, u32, Vec<u8>) {
     let img = load_image(p, LoadOptions::default()).unwrap();

@@ -4,25 +4,8 @@ use parvo_io::{load_image, ImageData, LoadOptions};
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn parvo(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parvo")).args(args).current_dir(dir).output().expect("run parvo")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn rgb8(p: &Path) -> (u32, u32, Vec<u8>) {
-    let img = load_image(p, LoadOptions::default()).unwrap();
-    assert_eq!(img.channels, 3, "{}", p.display());
-    match img.data {
-        ImageData::U8(d) => (img.width, img.height, d),
-        other => panic!("{} is {}", p.display(), other.dtype()),
-    }
-}
+mod common;
+use common::{parvo, stdout, stderr, rgb8};
 
 fn names(dir: &Path) -> Vec<String> {
     let mut n: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();

@@ -14,6 +14,9 @@ use parvo_raster::Projection;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod common;
+use common::{parvo, stdout, stderr, rgb8};
+
 fn assets(rel: &str) -> Option<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let p = root.join("../shared/assets").join(rel);
@@ -22,26 +25,6 @@ fn assets(rel: &str) -> Option<PathBuf> {
     } else {
         eprintln!("skipped: {} is absent (the shared assets live beside the checkout)", p.display());
         None
-    }
-}
-
-fn parvo(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parvo")).args(args).current_dir(dir).output().expect("run parvo")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn rgb8(p: &Path) -> (u32, u32, Vec<u8>) {
-    let img = load_image(p, LoadOptions::default()).unwrap();
-    assert_eq!(img.channels, 3, "{}", p.display());
-    match img.data {
-        ImageData::U8(d) => (img.width, img.height, d),
-        other => panic!("{} is {}", p.display(), other.dtype()),
     }
 }
 
