@@ -2,7 +2,6 @@
 
 use parvo_io::{load_image, write_png_atomic, ImageData, LoadOptions};
 use std::path::Path;
-use std::process::{Command, Output};
 
 mod common;
 use common::{parvo, stdout, stderr};

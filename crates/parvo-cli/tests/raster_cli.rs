@@ -1,8 +1,6 @@
 //! `parvo render` on every scene and mode, `parvo compare`, `parvo surface`.
 
-use parvo_io::{load_image, ImageData, LoadOptions};
 use std::path::Path;
-use std::process::{Command, Output};
 
 mod common;
 use common::{parvo, stdout, stderr, rgb8};

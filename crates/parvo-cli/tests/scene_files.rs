@@ -12,7 +12,6 @@ use parvo_io::{load_image, ImageData, LoadOptions};
 use parvo_scene::{LoadedScene, SceneErrorKind, SceneFormat, SceneOptions};
 use parvo_raster::Projection;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 mod common;
 use common::{parvo, stdout, stderr, rgb8};
