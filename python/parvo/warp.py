@@ -308,7 +308,7 @@ def _maps(map_x: Any, map_y: Any) -> Tuple[AnyArray, AnyArray]:
 
 
 # ----------------------------------------------------------------------------------------------
-# Coordinates and Jacobians (in Rust: crates/parvo-core/src/map_jacobian.rs)
+# Coordinates and Jacobians (in Rust: crates/parvo-core/src/warp/jacobian.rs)
 # ----------------------------------------------------------------------------------------------
 
 def _map_pair(mx: AnyArray, my: AnyArray) -> Tuple[AnyArray, AnyArray]:
@@ -365,7 +365,7 @@ def map_jacobian(map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike] = None) ->
     that comes out non-finite (an infinite map value) is 0 as well.
 
     The maps are differenced in Rust, in float64, in parallel
-    (crates/parvo-core/src/map_jacobian.rs). Integer maps are converted to
+    (crates/parvo-core/src/warp/jacobian.rs). Integer maps are converted to
     float64 (exactly, up to 2**53); float128 / longdouble maps are rounded to
     float64 first, so they carry float64's precision (about 16 digits: map
     values up to 2**53 keep their fraction to within 1e-16 relative), not
@@ -671,7 +671,7 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     u = (x + 0.5) / W, v = (y + 0.5) / H, and the Jacobian the sampler's
     derivatives duv_dx = (dx/dcol / W, dy/dcol / H), duv_dy = (dx/drow / W,
     dy/drow / H). The coordinates and the Jacobian from the maps are
-    computed in Rust in float64 (crates/parvo-core/src/map_jacobian.rs).
+    computed in Rust in float64 (crates/parvo-core/src/warp/jacobian.rs).
     Maps of any real dtype are accepted: float32 (and narrower) maps are
     read as float32, all others as float64: integer maps exactly (up to
     2**53), float128 / longdouble maps rounded to float64 first, so they

@@ -24,7 +24,7 @@
 //!   of its two levels (it moves to coarser levels until the ellipse fits, and
 //!   clamps the ellipse to the size of the level); sat reads a fixed number of
 //!   table entries (at most 64), or at most 16 texels for footprints of at most
-//!   2 x 2 texels (`crate::sat`); supersample reads 4 texels per subsample.
+//!   2 x 2 texels (`reference::sat`); supersample reads 4 texels per subsample.
 //!
 //! # Bias and clamps
 //!

@@ -486,7 +486,7 @@ mod tests {
         }
     }
 
-    /// Recycled storage (`storage_pool`) arrives with another texture's bytes:
+    /// Recycled storage (the pool) arrives with another texture's bytes:
     /// every byte of the pyramid is written, so they never show. Every path of
     /// the builder (SIMD fused, scalar fused, unfused, level 0 only), 1-4 channels.
     #[test]
