@@ -62,6 +62,11 @@ def worker(runs: int) -> None:
         "warp: remap bilinear uint8": lambda: parvo.remap(src, mx, my, filter="bilinear"),
         "warp: remap aniso uint8": lambda: parvo.remap(src, mx, my, filter="aniso"),
     }
+    # The same four core rows timed inside Rust (parvo._bench_native: no Python in
+    # the loop), to tell the kernels from the binding.
+    for filt in ("nearest", "bilinear", "trilinear", "aniso"):
+        rows[f"native: plane {filt}"] = (
+            lambda filt=filt: parvo._bench_native(tex, uvf, dxf, dyf, filter=filt, repeats=5))
     out = {}
     for name, f in rows.items():
         f()

@@ -81,7 +81,8 @@ def _bench_native(texture: Texture, uv: npt.ArrayLike, duv_dx: Optional[npt.Arra
     u = flat(uv)
     dx = np.zeros_like(u) if duv_dx is None else flat(duv_dx)
     dy = np.zeros_like(u) if duv_dy is None else flat(duv_dy)
-    return float(_parvo._bench_native(texture._core, u, dx, dy, filter, int(repeats)))
+    sampler = _parvo.SamplerCore(filter, "repeat", "repeat", (0.0, 0.0, 0.0, 0.0))
+    return float(_parvo._bench_native(texture._core, u, dx, dy, sampler, int(repeats)))
 
 
 __all__ = ["Texture", "FILTERS", "WRAPS", "MIP_FILTERS", "procedural_texture", "release_storage", "scenes",

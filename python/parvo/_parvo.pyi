@@ -33,18 +33,26 @@ MIP_FILTERS: Tuple[str, ...]
 __version__: str
 
 @final
+class SamplerCore:
+    def __new__(
+        cls,
+        filter: str,
+        wrap_u: str,
+        wrap_v: str,
+        border: Tuple[float, float, float, float],
+        lod_bias: float = 0.0,
+        min_lod: float = ...,
+        max_lod: float = ...,
+        max_aniso: int = 16,
+        spp: int = 16,
+        probe_density: float = 1.0,
+    ) -> SamplerCore: ...
+
+@final
 class TextureCore:
     @staticmethod
-    def from_u8(
-        array: npt.NDArray[np.uint8], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
-    ) -> TextureCore: ...
-    @staticmethod
-    def from_u16(
-        array: npt.NDArray[np.uint16], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
-    ) -> TextureCore: ...
-    @staticmethod
-    def from_f32(
-        array: npt.NDArray[np.float32], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
+    def from_array(
+        array: npt.NDArray[Any], srgb: bool, mip_filter: str, max_texels: int, mipmaps: bool = True
     ) -> TextureCore: ...
     @staticmethod
     def open(
@@ -71,17 +79,8 @@ class TextureCore:
         uv: npt.NDArray[np.float32],
         duv_dx: Optional[npt.NDArray[np.float32]],
         duv_dy: Optional[npt.NDArray[np.float32]],
-        filter: str,
-        wrap_u: str,
-        wrap_v: str,
-        border: Tuple[float, float, float, float],
-        lod_bias: float,
-        min_lod: float,
-        max_lod: float,
+        sampler: SamplerCore,
         level: Optional[float],
-        max_aniso: int = 16,
-        spp: int = 16,
-        probe_density: float = 1.0,
         profile: bool = False,
         out: Optional[npt.NDArray[np.float32]] = None,
     ) -> Tuple[npt.NDArray[np.float32], Dict[str, float]]: ...
@@ -94,21 +93,12 @@ class TextureCore:
         rows: int,
         cols: int,
         side: float,
-        filter: str,
-        wrap_u: str,
-        wrap_v: str,
-        border: Tuple[float, float, float, float],
+        sampler: SamplerCore,
         cval: Tuple[float, float, float, float],
         derivatives: bool,
         ewa_magnify_bilinear: bool,
         out: npt.NDArray[np.generic],
         scale: float = 1.0,
-        max_aniso: int = 16,
-        spp: int = 16,
-        probe_density: float = 1.0,
-        lod_bias: float = 0.0,
-        min_lod: float = ...,
-        max_lod: float = ...,
         reflect: bool = False,
     ) -> Dict[str, float]: ...
     def remap_encoded(
@@ -116,20 +106,11 @@ class TextureCore:
         uv: npt.NDArray[np.float32],
         duv_dx: Optional[npt.NDArray[np.float32]],
         duv_dy: Optional[npt.NDArray[np.float32]],
-        filter: str,
-        wrap_u: str,
-        wrap_v: str,
-        border: Tuple[float, float, float, float],
+        sampler: SamplerCore,
         cval: Tuple[float, float, float, float],
         ewa_magnify_bilinear: bool,
         out: npt.NDArray[np.generic],
         scale: float = 1.0,
-        max_aniso: int = 16,
-        spp: int = 16,
-        probe_density: float = 1.0,
-        lod_bias: float = 0.0,
-        min_lod: float = ...,
-        max_lod: float = ...,
         reflect: bool = False,
     ) -> Dict[str, float]: ...
     def lod(
@@ -153,9 +134,7 @@ def warp_bilinear_u8(
     rows: int,
     cols: int,
     side: float,
-    wrap_u: str,
-    wrap_v: str,
-    border: Tuple[float, float, float, float],
+    sampler: SamplerCore,
     cval: Tuple[float, float, float, float],
     srgb: bool,
     out: npt.NDArray[np.uint8],
@@ -164,9 +143,7 @@ def warp_bilinear_u8(
 def remap_bilinear_u8(
     image: npt.NDArray[np.uint8],
     uv: npt.NDArray[np.float32],
-    wrap_u: str,
-    wrap_v: str,
-    border: Tuple[float, float, float, float],
+    sampler: SamplerCore,
     cval: Tuple[float, float, float, float],
     srgb: bool,
     out: npt.NDArray[np.uint8],
@@ -195,11 +172,8 @@ def _bench_native(
     uv: npt.NDArray[np.float32],
     duv_dx: npt.NDArray[np.float32],
     duv_dy: npt.NDArray[np.float32],
-    filter: str,
+    sampler: SamplerCore,
     repeats: int,
-    max_aniso: int = 16,
-    spp: int = 16,
-    probe_density: float = 1.0,
 ) -> float: ...
 
 # ---- the renderer (crates/parvo-py/src/raster.rs) ----
@@ -220,18 +194,7 @@ class SceneCore:
         name: str, texture: Optional[TextureCore] = None, tessellation: Optional[Tuple[int, int]] = None
     ) -> SceneCore: ...
     def copy(self) -> SceneCore: ...
-    def add_texture(
-        self,
-        texture: TextureCore,
-        name: str,
-        filter: str,
-        wrap_u: str,
-        wrap_v: str,
-        border: Tuple[float, float, float, float],
-        lod_bias: float,
-        min_lod: float,
-        max_lod: float,
-    ) -> int: ...
+    def add_texture(self, texture: TextureCore, name: str, sampler: SamplerCore) -> int: ...
     def add_material(
         self, name: str, base_colour: Tuple[float, float, float], texture: Optional[int], double_sided: bool
     ) -> int: ...
@@ -301,22 +264,12 @@ def render_frame(
 def _bench_render(
     scene: SceneCore, width: int, height: int, filter: str, repeats: int, mode: str = "texture"
 ) -> float: ...
-def surface_patches(
-    surface: object,
-    params: list[float],
-    u: Tuple[float, float],
-    v: Tuple[float, float],
-    nu: int,
-    nv: int,
-    order: int,
-) -> Dict[str, npt.NDArray[np.generic]]: ...
+_SurfaceSpec = Tuple[object, list[float], Tuple[Tuple[float, float], Tuple[float, float]]]
+
+def surface_patches(spec: _SurfaceSpec, grid: Tuple[int, int], order: int) -> Dict[str, npt.NDArray[np.generic]]: ...
 def surface_mesh(
-    surface: object,
-    params: list[float],
-    u: Tuple[float, float],
-    v: Tuple[float, float],
-    nu: int,
-    nv: int,
+    spec: _SurfaceSpec,
+    grid: Tuple[int, int],
     uv_s: Tuple[float, float, float],
     uv_t: Tuple[float, float, float],
     flip: bool,

@@ -23,7 +23,7 @@ MAX_ANISO_RANGE: Tuple[int, int] = (1, int(_parvo.MAX_ANISO))
 SPP_RANGE: Tuple[int, int] = (1, int(_parvo.MAX_SPP))
 PROBE_DENSITY_RANGE: Tuple[float, float] = (float(_parvo.PROBE_DENSITY_RANGE[0]), float(_parvo.PROBE_DENSITY_RANGE[1]))
 
-_DTYPES = {np.dtype(np.uint8): "from_u8", np.dtype(np.uint16): "from_u16", np.dtype(np.float32): "from_f32"}
+_DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float32))
 
 WrapArg = Union[str, Tuple[str, str], Sequence[str]]
 
@@ -122,6 +122,14 @@ class _SamplerParams:
             raise InvalidArgumentError(f"probe_density: {pd} out of range; accepted "
                                        f"{PROBE_DENSITY_RANGE[0]}..{PROBE_DENSITY_RANGE[1]}")
         self.probe_density = pd
+
+    def core(self, filter: str, wrap_u: str, wrap_v: str, border: Sequence[float]) -> _parvo.SamplerCore:
+        """The whole sampler state for the extension: these parameters with a checked filter,
+        wrap per axis and linear border colour (padded to 4)."""
+        b = tuple(float(x) for x in border)
+        return _parvo.SamplerCore(filter, wrap_u, wrap_v, (b[0], b[1], b[2], b[3]), lod_bias=self.lod_bias,
+                                  min_lod=self.min_lod, max_lod=self.max_lod, max_aniso=self.max_aniso,
+                                  spp=self.spp, probe_density=self.probe_density)
 
 
 def _coords(name: str, a: Any) -> np.ndarray:
@@ -232,9 +240,8 @@ class Texture:
         if not isinstance(srgb, (bool, np.bool_)):
             raise TypeError(f"srgb: expected True or False, got {type(srgb).__name__}")
         _check_bool("mipmaps", mipmaps)
-        ctor = getattr(_parvo.TextureCore, _DTYPES[arr.dtype])
-        self._core = ctor(np.ascontiguousarray(arr), bool(srgb), mip_filter, _max_texels(max_texels),
-                          mipmaps=bool(mipmaps))
+        self._core = _parvo.TextureCore.from_array(np.ascontiguousarray(arr), bool(srgb), mip_filter,
+                                                   _max_texels(max_texels), mipmaps=bool(mipmaps))
         self._grey2d = grey2d
 
     @classmethod
@@ -444,9 +451,8 @@ class Texture:
             if out.shape != tuple(lead) + (c,):
                 raise ValueError(f"out: shape {out.shape}, need {tuple(lead) + (c,)}")
             out2 = out.reshape(-1, c)
-        res, st = self._core.sample(uvs, dx, dy, filter, wu, wv, _border(border, c), sp.lod_bias, sp.min_lod,
-                                    sp.max_lod, lvl, max_aniso=sp.max_aniso, spp=sp.spp,
-                                    probe_density=sp.probe_density, profile=bool(stats), out=out2)
+        res, st = self._core.sample(uvs, dx, dy, sp.core(filter, wu, wv, _border(border, c)), lvl,
+                                    profile=bool(stats), out=out2)
         result = out if out is not None else res.reshape(tuple(lead) + (c,))
         if stats:
             return result, dict(st)

@@ -22,13 +22,13 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _parvo
-from ._texture import FILTERS, WRAPS, Texture, _border, _check_name, _finite, _FromCore, _wraps
+from ._texture import FILTERS, WRAPS, Texture, _border, _check_name, _finite, _FromCore, _SamplerParams, _wraps
 
 RENDER_MODES: Tuple[str, ...] = tuple(_parvo.RENDER_MODES)
 """Render modes: texture, uv, lod, levels, aniso, cost."""
@@ -297,12 +297,9 @@ class Scene:
             raise TypeError(f"texture: expected a parvo.Texture, got {type(texture).__name__}")
         _check_name("filter", filter, FILTERS)
         wu, wv = _wraps(wrap)
-        lo = -math.inf if min_lod is None else _finite("min_lod", min_lod, allow_inf=True)
-        hi = math.inf if max_lod is None else _finite("max_lod", max_lod, allow_inf=True)
-        if lo > hi:
-            raise ValueError(f"min_lod: {lo} is above max_lod {hi}")
-        return int(self._core.add_texture(texture._core, str(name), filter, wu, wv, _border(border, texture.channels),
-                                          _finite("lod_bias", lod_bias), lo, hi))
+        sp = _SamplerParams(lod_bias, min_lod, max_lod)
+        return int(self._core.add_texture(texture._core, str(name), sp.core(filter, wu, wv,
+                                                                            _border(border, texture.channels))))
 
     def add_material(self, *, base_colour: Sequence[float] = (1.0, 1.0, 1.0), texture: Optional[int] = None,
                      double_sided: bool = True, name: str = "material") -> int:
@@ -804,8 +801,9 @@ class Surface:
                 raise ValueError(f"{nm}: the surface function returned non-finite values")
         return p, np.ascontiguousarray(du), np.ascontiguousarray(dv)
 
-    def _spec(self) -> Any:
-        return self._kind if self._kind is not None else self._eval
+    def _spec(self) -> Tuple[Any, List[float], Tuple[Tuple[float, float], Tuple[float, float]]]:
+        """The surface as the extension takes it: (kind name or callable, parameters, (u, v) domain)."""
+        return (self._kind if self._kind is not None else self._eval, list(self._params), (self.u, self.v))
 
     def __call__(self, u: Any, v: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(r, r_u, r_v) at u, v (arrays of any shape), each shaped (..., 3)."""
@@ -832,7 +830,7 @@ class Surface:
         nu_ = _int("nu", nu, 1, 1 << 20)
         nv_ = _int("nv", nv, 1, 1 << 20)
         o = _int("order", order, 1, 64)
-        d = _parvo.surface_patches(self._spec(), list(self._params), self.u, self.v, nu_, nv_, o)
+        d = _parvo.surface_patches(self._spec(), (nu_, nv_), o)
         return {k: np.asarray(a) for k, a in d.items()}
 
     def mesh(self, nu: int, nv: int, *, uv_scale: Sequence[float] = (1.0, 1.0),
@@ -855,8 +853,7 @@ class Surface:
             if len(rows) != 2 or any(len(r) != 3 for r in rows):
                 raise ValueError("uv_map: expected ((s_a, s_b, s_0), (t_a, t_b, t_0))")
             ms, mt = (rows[0][0], rows[0][1], rows[0][2]), (rows[1][0], rows[1][1], rows[1][2])
-        pos, idx, uv, nrm = _parvo.surface_mesh(self._spec(), list(self._params), self.u, self.v, nu_, nv_,
-                                                ms, mt, bool(flip))
+        pos, idx, uv, nrm = _parvo.surface_mesh(self._spec(), (nu_, nv_), ms, mt, bool(flip))
         return {"positions": np.asarray(pos), "indices": np.asarray(idx), "uv": np.asarray(uv),
                 "normals": np.asarray(nrm)}
 

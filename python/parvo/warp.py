@@ -509,19 +509,24 @@ def _direct_u8(src: _Source, rows: int, cols: int, filter: str, out: Optional[An
     return result
 
 
+def _bilinear(wrap: str, border: _Pad4) -> _parvo.SamplerCore:
+    """The in-place uint8 warps' sampler: bilinear, ``wrap`` on both axes, ``border`` linear."""
+    return _SamplerParams().core("bilinear", wrap, wrap, border)
+
+
 def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str, reflect: bool,
                      border_lin: npt.NDArray[np.float64], mlist: List[List[float]], side: float,
                      out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` for the projective map ``mlist`` (output pixel -> source pixel)."""
     return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.warp_bilinear_u8(
-        img, mlist, rows, cols, side, wrap, wrap, lin, lin, srgb, dst, reflect=reflect))
+        img, mlist, rows, cols, side, _bilinear(wrap, lin), lin, srgb, dst, reflect=reflect))
 
 
 def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str, reflect: bool,
                   border_lin: npt.NDArray[np.float64], uv: F32, out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` at the given coordinates (uv NaN where a pixel has no source point)."""
     return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.remap_bilinear_u8(
-        img, uv, wrap, wrap, lin, lin, srgb, dst, reflect=reflect))
+        img, uv, _bilinear(wrap, lin), lin, srgb, dst, reflect=reflect))
 
 def _needs_mipmaps(filter: str, rho_max: Optional[float]) -> bool:
     """Whether some footprint is above one texel (rho_max None: not known, assume so)."""
@@ -709,9 +714,8 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
         return direct
 
     def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-        core.remap_encoded(co.uv, co.dx, co.dy, filt, wrap, wrap, border, cv4, ewa_rule, dst, scale=scale,
-                           reflect=reflect, max_aniso=sp.max_aniso, spp=sp.spp, probe_density=sp.probe_density,
-                           lod_bias=sp.lod_bias, min_lod=sp.min_lod, max_lod=sp.max_lod)
+        core.remap_encoded(co.uv, co.dx, co.dy, sp.core(filt, wrap, wrap, border), cv4, ewa_rule, dst,
+                           scale=scale, reflect=reflect)
     return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, co.rho_max), o, one)
 
 
@@ -923,8 +927,6 @@ def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, 
     sp = sampler
 
     def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-        core.warp_projective(mlist, rows, cols, side, filt, wrap, wrap, border, cv4, derivs, ewa_rule, dst,
-                             scale=scale, reflect=reflect, max_aniso=sp.max_aniso, spp=sp.spp,
-                             probe_density=sp.probe_density, lod_bias=sp.lod_bias, min_lod=sp.min_lod,
-                             max_lod=sp.max_lod)
+        core.warp_projective(mlist, rows, cols, side, sp.core(filt, wrap, wrap, border), cv4, derivs, ewa_rule,
+                             dst, scale=scale, reflect=reflect)
     return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, rho), o, one)

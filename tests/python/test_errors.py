@@ -43,15 +43,12 @@ def test_invalid_argument_from_rust():
     z = np.zeros((0, 4), np.float32)
     e = raised(lambda: _parvo.map_jacobian(z, z))
     assert type(e) is parvo.InvalidArgumentError and e.arg == "map_x" and "zero-size" in str(e)
-    t = parvo.Texture(np.zeros((4, 4), np.float32))
-    uv = np.zeros((1, 2), np.float32)
-    e = raised(lambda: t._core.sample(uv, None, None, "trilinear", "repeat", "repeat", (0.0,) * 4, 0.0, -1.0, 1.0,
-                                      None, max_aniso=0))
+    e = raised(lambda: _parvo.SamplerCore("trilinear", "repeat", "repeat", (0.0,) * 4, 0.0, -1.0, 1.0, max_aniso=0))
     assert type(e) is parvo.InvalidArgumentError and e.arg == "max_aniso"
 
 
 def test_unknown_name_from_rust():
-    e = raised(lambda: _parvo.TextureCore.from_f32(np.zeros((2, 2, 1), np.float32), False, "gauss", 1 << 20))
+    e = raised(lambda: _parvo.TextureCore.from_array(np.zeros((2, 2, 1), np.float32), False, "gauss", 1 << 20))
     assert type(e) is parvo.UnknownNameError and isinstance(e, ValueError)
     assert "gauss" in str(e) and "box" in str(e)
     # ... and from the Python checks in front of it, which raise the same class.

@@ -54,28 +54,43 @@ fn guarded<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T>
         .map_err(|_| PyRuntimeError::new_err("internal error in parvo (a Rust panic was caught); please report it"))
 }
 
-/// The sampler state the bindings' sampling entry points take as strings.
-#[allow(clippy::too_many_arguments)]
-fn sampler_from(
-    filter: &str,
-    wrap_u: &str,
-    wrap_v: &str,
-    border: [f32; 4],
-    lod: LodParams,
-    max_aniso: u32,
-    spp: u32,
-    probe_density: f32,
-) -> PyResult<Sampler> {
-    Ok(Sampler {
-        filter: filter.parse::<Filter>().map_err(core_err)?,
-        wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
-        wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
-        border,
-        lod,
-        max_aniso,
-        spp,
-        probe_density,
-    })
+/// A sampler state, checked once in Python (python/parvo/_texture.py
+/// `_SamplerParams`) and passed whole to every sampling entry point.
+#[pyclass(frozen, module = "parvo._parvo", name = "SamplerCore")]
+pub(crate) struct SamplerCore {
+    pub(crate) inner: Sampler,
+}
+
+#[pymethods]
+impl SamplerCore {
+    #[new]
+    #[pyo3(signature = (filter, wrap_u, wrap_v, border, lod_bias=0.0, min_lod=f32::NEG_INFINITY, max_lod=f32::INFINITY, max_aniso=16, spp=16, probe_density=1.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        filter: &str,
+        wrap_u: &str,
+        wrap_v: &str,
+        border: [f32; 4],
+        lod_bias: f32,
+        min_lod: f32,
+        max_lod: f32,
+        max_aniso: u32,
+        spp: u32,
+        probe_density: f32,
+    ) -> PyResult<Self> {
+        let inner = Sampler {
+            filter: filter.parse::<Filter>().map_err(core_err)?,
+            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
+            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
+            border,
+            lod: LodParams { lod_bias, min_lod, max_lod },
+            max_aniso,
+            spp,
+            probe_density,
+        };
+        inner.validate().map_err(core_err)?;
+        Ok(SamplerCore { inner })
+    }
 }
 
 /// Optional (N, 2) derivative arrays as texel-pair slices (C-contiguous required).
@@ -98,9 +113,45 @@ fn as_pairs(s: &[f32]) -> &[[f32; 2]] {
     pairs
 }
 
+/// A built texture, shared (an `Arc`) with the scenes that use it; what
+/// Python reads of it is fixed at construction, so it is copied into fields.
 #[pyclass(frozen, module = "parvo._parvo", name = "TextureCore")]
-struct TextureCore {
-    inner: Arc<Texture>,
+pub(crate) struct TextureCore {
+    #[pyo3(get)]
+    width: u32,
+    #[pyo3(get)]
+    height: u32,
+    #[pyo3(get)]
+    channels: u32,
+    #[pyo3(get)]
+    srgb: bool,
+    #[pyo3(get)]
+    level_count: usize,
+    #[pyo3(get)]
+    dtype: &'static str,
+    #[pyo3(get)]
+    storage_bytes: usize,
+    pub(crate) inner: Arc<Texture>,
+}
+
+impl TextureCore {
+    pub(crate) fn new(t: Arc<Texture>) -> Self {
+        let dtype = match t.sample_type() {
+            parvo_core::SampleType::U8 => "uint8",
+            parvo_core::SampleType::U16 => "uint16",
+            parvo_core::SampleType::F32 => "float32",
+        };
+        TextureCore {
+            width: t.width(),
+            height: t.height(),
+            channels: t.channels(),
+            srgb: t.srgb(),
+            level_count: t.level_count(),
+            dtype,
+            storage_bytes: t.storage_bytes(),
+            inner: t,
+        }
+    }
 }
 
 fn options(srgb: bool, mip_filter: &str, max_texels: u64, mipmaps: bool) -> PyResult<TextureOptions> {
@@ -128,20 +179,29 @@ fn stats_dict<'py>(py: Python<'py>, st: &Stats, profile: Option<&CostProfile>) -
     Ok(d)
 }
 
-fn build<T: numpy::Element + Sync>(
-    py: Python<'_>,
-    array: PyReadonlyArray3<'_, T>,
-    opts: TextureOptions,
-    from: fn(&[T], u32, u32, u32, TextureOptions) -> parvo_core::Result<Texture>,
-) -> PyResult<TextureCore> {
+/// An (H, W, C) array's texels, borrowed, with its width, height and channels (1 to 4).
+fn texels<'a, T: numpy::Element>(name: &str, array: &'a PyReadonlyArray3<'_, T>) -> PyResult<(&'a [T], u32, u32, u32)> {
     let shape = array.shape();
-    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize {
-        return Err(arg_err("array: side too large"));
+    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || !(1..=4).contains(&shape[2]) {
+        return Err(arg_err(format!("{name}: shape {shape:?} not accepted (1 to 4 channels)")));
     }
-    let (h, w, c) = (shape[0] as u32, shape[1] as u32, shape[2] as u32);
-    let data = array.as_slice().map_err(|_| arg_err("array: must be C-contiguous"))?;
-    let t = guarded(py, || from(data, w, h, c, opts))?.map_err(core_err)?;
-    Ok(TextureCore { inner: Arc::new(t) })
+    // as_slice also takes a Fortran-ordered array, which would be read transposed.
+    if !array.is_c_contiguous() {
+        return Err(arg_err(format!("{name}: must be C-contiguous")));
+    }
+    let data = array.as_slice().map_err(|_| arg_err(format!("{name}: must be C-contiguous")))?;
+    Ok((data, shape[1] as u32, shape[0] as u32, shape[2] as u32))
+}
+
+/// `out` borrowed for writing, as one slice, for the length of `f`.
+fn writable<T: numpy::Element, D: numpy::ndarray::Dimension, R>(
+    out: &Bound<'_, numpy::PyArray<T, D>>,
+    f: impl FnOnce(&mut [T]) -> PyResult<R>,
+) -> PyResult<R> {
+    let mut rw = out
+        .try_readwrite()
+        .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
+    f(rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?)
 }
 
 /// Run a warp into `out` (a 2-D uint8, uint16 or float32 array) without the GIL.
@@ -152,20 +212,12 @@ fn with_output<'py>(
     f: impl FnOnce(parvo_core::warp::WarpOutput<'_>) -> parvo_core::Result<Stats> + Send,
 ) -> PyResult<Stats> {
     use parvo_core::warp::WarpOutput;
-    let busy = |_| arg_err("out: must be writeable and must not share memory with an input");
-    let contig = |_| arg_err("out: must be C-contiguous");
     if let Ok(a) = out.downcast::<PyArray2<u8>>() {
-        let mut rw = a.try_readwrite().map_err(busy)?;
-        let d = rw.as_slice_mut().map_err(contig)?;
-        guarded(py, || f(WarpOutput::U8(d)))?
+        writable(a, |d| guarded(py, || f(WarpOutput::U8(d))))?
     } else if let Ok(a) = out.downcast::<PyArray2<u16>>() {
-        let mut rw = a.try_readwrite().map_err(busy)?;
-        let d = rw.as_slice_mut().map_err(contig)?;
-        guarded(py, || f(WarpOutput::U16(d)))?
+        writable(a, |d| guarded(py, || f(WarpOutput::U16(d))))?
     } else if let Ok(a) = out.downcast::<PyArray2<f32>>() {
-        let mut rw = a.try_readwrite().map_err(busy)?;
-        let d = rw.as_slice_mut().map_err(contig)?;
-        guarded(py, || f(WarpOutput::F32 { data: d, scale }))?
+        writable(a, |d| guarded(py, || f(WarpOutput::F32 { data: d, scale })))?
     } else {
         return Err(pyo3::exceptions::PyTypeError::new_err(
             "out: expected a 2-D uint8, uint16 or float32 ndarray of shape (pixels, channels)",
@@ -176,44 +228,34 @@ fn with_output<'py>(
 
 #[pymethods]
 impl TextureCore {
+    /// A texture from an (H, W, C) C-contiguous uint8, uint16 or float32 array;
     /// `mipmaps=false` stores level 0 only (filters that read levels then read level 0).
     #[staticmethod]
     #[pyo3(signature = (array, srgb, mip_filter, max_texels, mipmaps=true))]
-    fn from_u8(
+    fn from_array(
         py: Python<'_>,
-        array: PyReadonlyArray3<'_, u8>,
+        array: &Bound<'_, PyAny>,
         srgb: bool,
         mip_filter: &str,
         max_texels: u64,
         mipmaps: bool,
     ) -> PyResult<Self> {
-        build(py, array, options(srgb, mip_filter, max_texels, mipmaps)?, Texture::from_u8)
-    }
-    /// `mipmaps=false` stores level 0 only (filters that read levels then read level 0).
-    #[staticmethod]
-    #[pyo3(signature = (array, srgb, mip_filter, max_texels, mipmaps=true))]
-    fn from_u16(
-        py: Python<'_>,
-        array: PyReadonlyArray3<'_, u16>,
-        srgb: bool,
-        mip_filter: &str,
-        max_texels: u64,
-        mipmaps: bool,
-    ) -> PyResult<Self> {
-        build(py, array, options(srgb, mip_filter, max_texels, mipmaps)?, Texture::from_u16)
-    }
-    /// `mipmaps=false` stores level 0 only (filters that read levels then read level 0).
-    #[staticmethod]
-    #[pyo3(signature = (array, srgb, mip_filter, max_texels, mipmaps=true))]
-    fn from_f32(
-        py: Python<'_>,
-        array: PyReadonlyArray3<'_, f32>,
-        srgb: bool,
-        mip_filter: &str,
-        max_texels: u64,
-        mipmaps: bool,
-    ) -> PyResult<Self> {
-        build(py, array, options(srgb, mip_filter, max_texels, mipmaps)?, Texture::from_f32)
+        let o = options(srgb, mip_filter, max_texels, mipmaps)?;
+        let t = if let Ok(a) = array.extract::<PyReadonlyArray3<'_, u8>>() {
+            let (d, w, h, c) = texels("array", &a)?;
+            guarded(py, || Texture::from_u8(d, w, h, c, o))?
+        } else if let Ok(a) = array.extract::<PyReadonlyArray3<'_, u16>>() {
+            let (d, w, h, c) = texels("array", &a)?;
+            guarded(py, || Texture::from_u16(d, w, h, c, o))?
+        } else if let Ok(a) = array.extract::<PyReadonlyArray3<'_, f32>>() {
+            let (d, w, h, c) = texels("array", &a)?;
+            guarded(py, || Texture::from_f32(d, w, h, c, o))?
+        } else {
+            return Err(pyo3::exceptions::PyTypeError::new_err(
+                "array: expected a 3-D uint8, uint16 or float32 ndarray of shape (height, width, channels)",
+            ));
+        };
+        Ok(TextureCore::new(Arc::new(t.map_err(core_err)?)))
     }
 
     #[staticmethod]
@@ -240,40 +282,7 @@ impl TextureCore {
             .map_err(|source| parvo_io::IoError::Core { path: path.clone(), source })
         })?
         .map_err(|e| errors::io_error(&e))?;
-        Ok(TextureCore { inner: Arc::new(t) })
-    }
-
-    #[getter]
-    fn width(&self) -> u32 {
-        self.inner.width()
-    }
-    #[getter]
-    fn height(&self) -> u32 {
-        self.inner.height()
-    }
-    #[getter]
-    fn channels(&self) -> u32 {
-        self.inner.channels()
-    }
-    #[getter]
-    fn srgb(&self) -> bool {
-        self.inner.srgb()
-    }
-    #[getter]
-    fn level_count(&self) -> usize {
-        self.inner.level_count()
-    }
-    #[getter]
-    fn dtype(&self) -> &'static str {
-        match self.inner.sample_type() {
-            parvo_core::SampleType::U8 => "uint8",
-            parvo_core::SampleType::U16 => "uint16",
-            parvo_core::SampleType::F32 => "float32",
-        }
-    }
-    #[getter]
-    fn storage_bytes(&self) -> usize {
-        self.inner.storage_bytes()
+        Ok(TextureCore::new(Arc::new(t)))
     }
 
     fn level_size(&self, k: usize) -> PyResult<(u32, u32)> {
@@ -287,13 +296,13 @@ impl TextureCore {
         let (w, h) = self.level_size(k)?;
         let t = self.inner.clone();
         let v = guarded(py, move || t.level_linear(k))?.map_err(core_err)?;
-        let c = self.inner.channels() as usize;
+        let c = self.channels as usize;
         PyArray1::from_vec(py, v).reshape([h as usize, w as usize, c])
     }
 
     /// Sample (N, 2) uv; returns ((N, C) float32, stats dict). With `profile`,
     /// the dict also has the 99th percentile and maximum per sample of each counter.
-    #[pyo3(signature = (uv, duv_dx, duv_dy, filter, wrap_u, wrap_v, border, lod_bias, min_lod, max_lod, level, max_aniso=16, spp=16, probe_density=1.0, profile=false, out=None))]
+    #[pyo3(signature = (uv, duv_dx, duv_dy, sampler, level, profile=false, out=None))]
     #[allow(clippy::too_many_arguments)]
     fn sample<'py>(
         &self,
@@ -301,23 +310,14 @@ impl TextureCore {
         uv: PyReadonlyArray2<'py, f32>,
         duv_dx: Option<PyReadonlyArray2<'py, f32>>,
         duv_dy: Option<PyReadonlyArray2<'py, f32>>,
-        filter: &str,
-        wrap_u: &str,
-        wrap_v: &str,
-        border: [f32; 4],
-        lod_bias: f32,
-        min_lod: f32,
-        max_lod: f32,
+        sampler: &SamplerCore,
         level: Option<f32>,
-        max_aniso: u32,
-        spp: u32,
-        probe_density: f32,
         profile: bool,
         out: Option<Bound<'py, PyArray2<f32>>>,
     ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
-        let sampler = sampler_from(filter, wrap_u, wrap_v, border, LodParams { lod_bias, min_lod, max_lod }, max_aniso, spp, probe_density)?;
+        let sampler = &sampler.inner;
         let n = uv.shape()[0];
-        let c = self.inner.channels() as usize;
+        let c = self.channels as usize;
         let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
         let (dx, dy) = derivative_pairs(&duv_dx, &duv_dy)?;
         let lod = match (level, dx, dy) {
@@ -335,19 +335,15 @@ impl TextureCore {
             }
             None => unsafe { PyArray2::<f32>::new(py, [n, c], false) },
         };
-        let st: (Stats, Option<CostProfile>) = {
-            let mut rw = arr
-                .try_readwrite()
-                .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
-            let dst = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
-            let t = &self.inner;
+        let t = &self.inner;
+        let st: (Stats, Option<CostProfile>) = writable(&arr, |dst| {
             if profile {
-                let (s, p) = guarded(py, || t.sample_profiled(&sampler, uvs, lod, dst, backend()))?.map_err(core_err)?;
-                (s, Some(p))
+                let (s, p) = guarded(py, || t.sample_profiled(sampler, uvs, lod, dst, backend()))?.map_err(core_err)?;
+                Ok((s, Some(p)))
             } else {
-                (guarded(py, || t.sample_with(&sampler, uvs, lod, dst, backend()))?.map_err(core_err)?, None)
+                Ok((guarded(py, || t.sample_with(sampler, uvs, lod, dst, backend()))?.map_err(core_err)?, None))
             }
-        };
+        })?;
         Ok((arr, stats_dict(py, &st.0, st.1.as_ref())?))
     }
 
@@ -376,7 +372,7 @@ impl TextureCore {
     /// uint8, uint16 or float32 array (float32: encoded values times `scale`).
     /// `cval` is linear; `reflect` folds source points as numpy's `reflect`
     /// border (parvo_core::warp::reflect_coords). Returns the stats dict.
-    #[pyo3(signature = (map, rows, cols, side, filter, wrap_u, wrap_v, border, cval, derivatives, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0, lod_bias=0.0, min_lod=f32::NEG_INFINITY, max_lod=f32::INFINITY, reflect=false))]
+    #[pyo3(signature = (map, rows, cols, side, sampler, cval, derivatives, ewa_magnify_bilinear, out, scale=1.0, reflect=false))]
     #[allow(clippy::too_many_arguments)]
     fn warp_projective<'py>(
         &self,
@@ -385,31 +381,20 @@ impl TextureCore {
         rows: u32,
         cols: u32,
         side: f64,
-        filter: &str,
-        wrap_u: &str,
-        wrap_v: &str,
-        border: [f32; 4],
+        sampler: &SamplerCore,
         cval: [f32; 4],
         derivatives: bool,
         ewa_magnify_bilinear: bool,
         out: Bound<'py, PyAny>,
         scale: f32,
-        max_aniso: u32,
-        spp: u32,
-        probe_density: f32,
-        lod_bias: f32,
-        min_lod: f32,
-        max_lod: f32,
         reflect: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         use parvo_core::warp::{warp_projective, WarpParams};
-        let lod = LodParams { lod_bias, min_lod, max_lod };
-        let sampler = sampler_from(filter, wrap_u, wrap_v, border, lod, max_aniso, spp, probe_density)?;
         let p = WarpParams {
             map,
             rows,
             cols,
-            sampler,
+            sampler: sampler.inner,
             derivatives,
             side,
             cval,
@@ -425,7 +410,7 @@ impl TextureCore {
     /// Sample (N, 2) uv (with optional (N, 2) derivatives) and encode the result
     /// into `out`, (N, C) uint8, uint16 or float32, in one pass; non-finite uv get
     /// the linear `cval`; `reflect` as for `warp_projective`. Returns the stats dict.
-    #[pyo3(signature = (uv, duv_dx, duv_dy, filter, wrap_u, wrap_v, border, cval, ewa_magnify_bilinear, out, scale=1.0, max_aniso=16, spp=16, probe_density=1.0, lod_bias=0.0, min_lod=f32::NEG_INFINITY, max_lod=f32::INFINITY, reflect=false))]
+    #[pyo3(signature = (uv, duv_dx, duv_dy, sampler, cval, ewa_magnify_bilinear, out, scale=1.0, reflect=false))]
     #[allow(clippy::too_many_arguments)]
     fn remap_encoded<'py>(
         &self,
@@ -433,24 +418,14 @@ impl TextureCore {
         uv: PyReadonlyArray2<'py, f32>,
         duv_dx: Option<PyReadonlyArray2<'py, f32>>,
         duv_dy: Option<PyReadonlyArray2<'py, f32>>,
-        filter: &str,
-        wrap_u: &str,
-        wrap_v: &str,
-        border: [f32; 4],
+        sampler: &SamplerCore,
         cval: [f32; 4],
         ewa_magnify_bilinear: bool,
         out: Bound<'py, PyAny>,
         scale: f32,
-        max_aniso: u32,
-        spp: u32,
-        probe_density: f32,
-        lod_bias: f32,
-        min_lod: f32,
-        max_lod: f32,
         reflect: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let lod = LodParams { lod_bias, min_lod, max_lod };
-        let sampler = sampler_from(filter, wrap_u, wrap_v, border, lod, max_aniso, spp, probe_density)?;
+        let sampler = &sampler.inner;
         let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
         let d = match derivative_pairs(&duv_dx, &duv_dy)? {
             (Some(a), Some(b)) => Some((a, b)),
@@ -460,7 +435,7 @@ impl TextureCore {
         let t = &self.inner;
         let st = with_output(py, &out, scale, |o| {
             let opts = parvo_core::warp::RemapOptions { cval, ewa_magnify_bilinear, reflect, backend: backend() };
-            parvo_core::warp::remap_encoded(t, &sampler, uvs, d, &opts, o)
+            parvo_core::warp::remap_encoded(t, sampler, uvs, d, &opts, o)
         })?;
         stats_dict(py, &st, None)
     }
@@ -495,25 +470,11 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
     guarded(py, move || parvo_cli::run(argv))
 }
 
-/// An (H, W, C) uint8 image for the in-place warps: its bytes, width, height, channels (1 to 4).
-fn u8_image<'a>(image: &'a PyReadonlyArray3<'_, u8>) -> PyResult<(&'a [u8], u32, u32, u32)> {
-    let shape = image.shape();
-    if shape[0] > u32::MAX as usize || shape[1] > u32::MAX as usize || shape[2] > 4 {
-        return Err(arg_err(format!("image: shape {shape:?} not accepted (1 to 4 channels)")));
-    }
-    // as_slice also takes a Fortran-ordered array, which would be read transposed.
-    if !image.is_c_contiguous() {
-        return Err(arg_err("image: must be C-contiguous"));
-    }
-    let data = image.as_slice().map_err(|_| arg_err("image: must be C-contiguous"))?;
-    Ok((data, shape[1] as u32, shape[0] as u32, shape[2] as u32))
-}
-
 /// A bilinear projective warp of an (H, W, C) uint8 image into `out`, (rows *
 /// cols, C) uint8, sampled where the image lies (no texture is built on CPUs
 /// with AVX-512; elsewhere a level-0 texture). Returns the stats dict.
 #[pyfunction]
-#[pyo3(signature = (image, map, rows, cols, side, wrap_u, wrap_v, border, cval, srgb, out, reflect=false))]
+#[pyo3(signature = (image, map, rows, cols, side, sampler, cval, srgb, out, reflect=false))]
 #[allow(clippy::too_many_arguments)]
 fn warp_bilinear_u8<'py>(
     py: Python<'py>,
@@ -522,21 +483,18 @@ fn warp_bilinear_u8<'py>(
     rows: u32,
     cols: u32,
     side: f64,
-    wrap_u: &str,
-    wrap_v: &str,
-    border: [f32; 4],
+    sampler: &SamplerCore,
     cval: [f32; 4],
     srgb: bool,
     out: Bound<'py, PyArray2<u8>>,
     reflect: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     use parvo_core::warp::WarpParams;
-    let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
     let p = WarpParams {
         map,
         rows,
         cols,
-        sampler,
+        sampler: sampler.inner,
         derivatives: false,
         side,
         cval,
@@ -544,45 +502,38 @@ fn warp_bilinear_u8<'py>(
         reflect,
         backend: backend(),
     };
-    let (data, w, h, c) = u8_image(&image)?;
-    let mut rw = out
-        .try_readwrite()
-        .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
-    let o = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
-    let st = guarded(py, || parvo_core::warp::warp_bilinear_u8(data, w, h, c, srgb, &p, o))?.map_err(core_err)?;
+    let (data, w, h, c) = texels("image", &image)?;
+    let st = writable(&out, |o| guarded(py, || parvo_core::warp::warp_bilinear_u8(data, w, h, c, srgb, &p, o)))?
+        .map_err(core_err)?;
     stats_dict(py, &st, None)
 }
 
 /// A bilinear remap of an 8-bit (H, W, C) image sampled where it lies, at the
 /// normalised coordinates `uv` (N, 2), encoded into `out` (N, C).
 #[pyfunction]
-#[pyo3(signature = (image, uv, wrap_u, wrap_v, border, cval, srgb, out, reflect=false))]
+#[pyo3(signature = (image, uv, sampler, cval, srgb, out, reflect=false))]
 #[allow(clippy::too_many_arguments)]
 fn remap_bilinear_u8<'py>(
     py: Python<'py>,
     image: PyReadonlyArray3<'py, u8>,
     uv: PyReadonlyArray2<'py, f32>,
-    wrap_u: &str,
-    wrap_v: &str,
-    border: [f32; 4],
+    sampler: &SamplerCore,
     cval: [f32; 4],
     srgb: bool,
     out: Bound<'py, PyArray2<u8>>,
     reflect: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let sampler = sampler_from("bilinear", wrap_u, wrap_v, border, LodParams::default(), 16, 16, 1.0)?;
-    let (data, w, h, c) = u8_image(&image)?;
+    let sampler = &sampler.inner;
+    let (data, w, h, c) = texels("image", &image)?;
     if uv.shape()[1] != 2 || !uv.is_c_contiguous() {
         return Err(arg_err(format!("uv: expected a C-contiguous (N, 2) array, got {:?}", uv.shape())));
     }
     let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
-    let mut rw = out
-        .try_readwrite()
-        .map_err(|_| arg_err("out: must be writeable and must not share memory with an input"))?;
-    let o = rw.as_slice_mut().map_err(|_| arg_err("out: must be C-contiguous"))?;
     let opts = parvo_core::warp::RemapOptions { cval, ewa_magnify_bilinear: false, reflect, backend: backend() };
-    let st = guarded(py, || parvo_core::warp::remap_bilinear_u8(data, w, h, c, srgb, &sampler, uvs, &opts, o))?
-        .map_err(core_err)?;
+    let st = writable(&out, |o| {
+        guarded(py, || parvo_core::warp::remap_bilinear_u8(data, w, h, c, srgb, sampler, uvs, &opts, o))
+    })?
+    .map_err(core_err)?;
     stats_dict(py, &st, None)
 }
 
@@ -620,26 +571,16 @@ fn procedural_texture<'py>(py: Python<'py>, size: u32) -> PyResult<Bound<'py, Py
 /// Time `repeats` calls of the Rust batch sampler on the same arrays, without
 /// Python in the loop; returns the median seconds per call (for bench/core.py).
 #[pyfunction]
-#[pyo3(signature = (texture, uv, duv_dx, duv_dy, filter, repeats, max_aniso=16, spp=16, probe_density=1.0))]
-#[allow(clippy::too_many_arguments)]
 fn _bench_native(
     py: Python<'_>,
     texture: &TextureCore,
     uv: PyReadonlyArray2<'_, f32>,
     duv_dx: PyReadonlyArray2<'_, f32>,
     duv_dy: PyReadonlyArray2<'_, f32>,
-    filter: &str,
+    sampler: &SamplerCore,
     repeats: usize,
-    max_aniso: u32,
-    spp: u32,
-    probe_density: f32,
 ) -> PyResult<f64> {
-    let sampler = Sampler {
-        max_aniso,
-        spp,
-        probe_density,
-        ..Sampler::new(filter.parse::<Filter>().map_err(core_err)?, Wrap::Repeat)
-    };
+    let sampler = sampler.inner;
     let (uv, dx, dy) = (
         as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?),
         as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?),
@@ -867,6 +808,7 @@ fn remap_coords<'py>(
 #[pymodule]
 fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TextureCore>()?;
+    m.add_class::<SamplerCore>()?;
     m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(plane_scene, m)?)?;
     m.add_function(wrap_pyfunction!(warp_bilinear_u8, m)?)?;

@@ -4,10 +4,10 @@
 //! still refuses bad values with ValueError rather than panicking, and the
 //! GIL is released while rendering.
 
-use crate::{core_err, guarded, TextureCore};
+use crate::{core_err, guarded, SamplerCore, TextureCore};
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
-use parvo_core::{Filter, LodParams, Sampler, Wrap};
+use parvo_core::{Filter, Wrap};
 use parvo_raster::scenes::{self, BuiltinOptions};
 use parvo_raster::surface::{self, Kind, Parametric, Surface, SurfacePoint, UvMap};
 use parvo_raster::{
@@ -78,30 +78,8 @@ impl SceneCore {
         SceneCore { inner: self.inner.clone() }
     }
 
-    #[pyo3(signature = (texture, name, filter, wrap_u, wrap_v, border, lod_bias, min_lod, max_lod))]
-    #[allow(clippy::too_many_arguments)]
-    fn add_texture(
-        &mut self,
-        texture: &TextureCore,
-        name: &str,
-        filter: &str,
-        wrap_u: &str,
-        wrap_v: &str,
-        border: [f32; 4],
-        lod_bias: f32,
-        min_lod: f32,
-        max_lod: f32,
-    ) -> PyResult<u32> {
-        let s = Sampler {
-            filter: filter.parse::<Filter>().map_err(core_err)?,
-            wrap_u: wrap_u.parse::<Wrap>().map_err(core_err)?,
-            wrap_v: wrap_v.parse::<Wrap>().map_err(core_err)?,
-            border,
-            lod: LodParams { lod_bias, min_lod, max_lod },
-            ..Default::default()
-        };
-        s.validate().map_err(core_err)?;
-        Ok(self.inner.add_texture(name, texture.inner.clone(), s))
+    fn add_texture(&mut self, texture: &TextureCore, name: &str, sampler: &SamplerCore) -> u32 {
+        self.inner.add_texture(name, texture.inner.clone(), sampler.inner)
     }
 
     fn add_material(&mut self, name: &str, base_colour: [f32; 3], texture: Option<u32>, double_sided: bool) -> PyResult<u32> {
@@ -220,7 +198,7 @@ impl SceneCore {
         let t = self.inner.textures.get(k).ok_or_else(|| verr(format!("texture: {k} out of range")))?;
         Ok((
             t.name.clone(),
-            TextureCore { inner: t.texture.clone() },
+            TextureCore::new(t.texture.clone()),
             t.sampler.filter.name().into(),
             t.sampler.wrap_u.name().into(),
             t.sampler.wrap_v.name().into(),
@@ -448,13 +426,12 @@ fn builtin_surface(kind: &str, params: &[f64], u: [f64; 2], v: [f64; 2]) -> PyRe
     Ok(s)
 }
 
-fn with_surface<'py, T>(
-    surface: &Bound<'py, PyAny>,
-    params: Vec<f64>,
-    u: [f64; 2],
-    v: [f64; 2],
-    f: impl FnOnce(&dyn Surface) -> parvo_core::Result<T>,
-) -> PyResult<T> {
+/// A surface as Python passes it: a built-in kind's name or a callable
+/// f(u, v) -> (r, r_u, r_v), the kind's parameters, and the domain (u, v).
+type SurfaceSpec<'py> = (Bound<'py, PyAny>, Vec<f64>, ([f64; 2], [f64; 2]));
+
+fn with_surface<T>(spec: SurfaceSpec<'_>, f: impl FnOnce(&dyn Surface) -> parvo_core::Result<T>) -> PyResult<T> {
+    let (surface, params, (u, v)) = spec;
     if !(u.iter().chain(&v).all(|x| x.is_finite()) && u[0] < u[1] && v[0] < v[1]) {
         return Err(verr(format!("u, v: domain {u:?} x {v:?} must be finite with u0 < u1 and v0 < v1")));
     }
@@ -469,19 +446,8 @@ fn with_surface<'py, T>(
 
 /// The lecture's patch table: dict of arrays, one row per patch (v outer).
 #[pyfunction]
-#[pyo3(signature = (surface, params, u, v, nu, nv, order))]
-#[allow(clippy::too_many_arguments)]
-fn surface_patches<'py>(
-    py: Python<'py>,
-    surface: Bound<'py, PyAny>,
-    params: Vec<f64>,
-    u: [f64; 2],
-    v: [f64; 2],
-    nu: u32,
-    nv: u32,
-    order: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let t = with_surface(&surface, params, u, v, |s| surface::patch_table(s, nu, nv, order))?;
+fn surface_patches<'py>(py: Python<'py>, spec: SurfaceSpec<'py>, grid: (u32, u32), order: usize) -> PyResult<Bound<'py, PyDict>> {
+    let t = with_surface(spec, |s| surface::patch_table(s, grid.0, grid.1, order))?;
     let d = PyDict::new(py);
     let n = t.len();
     let col = |f: fn(&surface::PatchRow) -> f64| PyArray1::from_vec(py, t.iter().map(f).collect());
@@ -509,16 +475,11 @@ fn surface_patches<'py>(
 
 /// Tessellate: (positions (N,3) f64, indices (M,3) u32, uv (N,2) f64, normals (N,3) f32).
 #[pyfunction]
-#[pyo3(signature = (surface, params, u, v, nu, nv, uv_s, uv_t, flip))]
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[allow(clippy::type_complexity)]
 fn surface_mesh<'py>(
     py: Python<'py>,
-    surface: Bound<'py, PyAny>,
-    params: Vec<f64>,
-    u: [f64; 2],
-    v: [f64; 2],
-    nu: u32,
-    nv: u32,
+    spec: SurfaceSpec<'py>,
+    grid: (u32, u32),
     uv_s: [f64; 3],
     uv_t: [f64; 3],
     flip: bool,
@@ -527,7 +488,7 @@ fn surface_mesh<'py>(
         return Err(verr("uv_map: must be finite"));
     }
     let map = UvMap { s: uv_s, t: uv_t };
-    let m = with_surface(&surface, params, u, v, |s| surface::tessellate(s, nu, nv, &map, flip))?;
+    let m = with_surface(spec, |s| surface::tessellate(s, grid.0, grid.1, &map, flip))?;
     let (nv_, nt) = (m.positions.len(), m.indices.len());
     Ok((
         PyArray1::from_vec(py, m.positions.into_iter().flatten().collect()).reshape([nv_, 3])?,
@@ -551,7 +512,7 @@ fn encode_srgb8<'py>(py: Python<'py>, values: PyReadonlyArray1<'py, f32>, channe
 /// The built-in procedural texture (2048 x 2048, sRGB), shared by the built-in scenes.
 #[pyfunction]
 fn default_texture(py: Python<'_>) -> PyResult<TextureCore> {
-    Ok(TextureCore { inner: guarded(py, scenes::default_texture)? })
+    Ok(TextureCore::new(guarded(py, scenes::default_texture)?))
 }
 
 // ---------------------------------------------------------------- scene files
