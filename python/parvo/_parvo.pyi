@@ -3,7 +3,7 @@
 import os
 from typing import Any, Dict, Optional, Tuple, Union
 
-from typing_extensions import final
+from typing_extensions import Final, final
 
 import numpy as np
 import numpy.typing as npt
@@ -32,6 +32,14 @@ class SceneError(ParvoError, ValueError): ...
 MIP_FILTERS: Tuple[str, ...]
 __version__: str
 
+# (N, 2) uv with (N, 2) duv_dx and duv_dy, or neither.
+_Points = Tuple[npt.NDArray[np.float32], Optional[npt.NDArray[np.float32]], Optional[npt.NDArray[np.float32]]]
+
+# (cval, linear, padded to 4; ewa_magnify_bilinear; reflect)
+_Outside = Tuple[Tuple[float, float, float, float], bool, bool]
+# (map, output pixel -> source pixel; rows; cols; side)
+_Projective = Tuple[list[list[float]], int, int, float]
+
 @final
 class SamplerCore:
     def __new__(
@@ -58,27 +66,19 @@ class TextureCore:
     def open(
         path: str, srgb: Optional[bool], mip_filter: str, max_texels: int, mipmaps: bool = True
     ) -> TextureCore: ...
-    @property
-    def width(self) -> int: ...
-    @property
-    def height(self) -> int: ...
-    @property
-    def channels(self) -> int: ...
-    @property
-    def srgb(self) -> bool: ...
-    @property
-    def level_count(self) -> int: ...
-    @property
-    def dtype(self) -> str: ...
-    @property
-    def storage_bytes(self) -> int: ...
+    # Fixed when the texture is built (read-only fields of a frozen class).
+    width: Final[int]
+    height: Final[int]
+    channels: Final[int]
+    srgb: Final[bool]
+    level_count: Final[int]
+    dtype: Final[str]
+    storage_bytes: Final[int]
     def level_size(self, k: int) -> Tuple[int, int]: ...
     def level(self, k: int) -> npt.NDArray[np.float32]: ...
     def sample(
         self,
-        uv: npt.NDArray[np.float32],
-        duv_dx: Optional[npt.NDArray[np.float32]],
-        duv_dy: Optional[npt.NDArray[np.float32]],
+        points: _Points,
         sampler: SamplerCore,
         level: Optional[float],
         profile: bool = False,
@@ -89,29 +89,15 @@ class TextureCore:
     ) -> npt.NDArray[np.float32]: ...
     def warp_projective(
         self,
-        map: list[list[float]],
-        rows: int,
-        cols: int,
-        side: float,
+        proj: _Projective,
         sampler: SamplerCore,
-        cval: Tuple[float, float, float, float],
         derivatives: bool,
-        ewa_magnify_bilinear: bool,
+        outside: _Outside,
         out: npt.NDArray[np.generic],
         scale: float = 1.0,
-        reflect: bool = False,
     ) -> Dict[str, float]: ...
     def remap_encoded(
-        self,
-        uv: npt.NDArray[np.float32],
-        duv_dx: Optional[npt.NDArray[np.float32]],
-        duv_dy: Optional[npt.NDArray[np.float32]],
-        sampler: SamplerCore,
-        cval: Tuple[float, float, float, float],
-        ewa_magnify_bilinear: bool,
-        out: npt.NDArray[np.generic],
-        scale: float = 1.0,
-        reflect: bool = False,
+        self, points: _Points, sampler: SamplerCore, outside: _Outside, out: npt.NDArray[np.generic], scale: float = 1.0
     ) -> Dict[str, float]: ...
     def lod(
         self,
@@ -130,24 +116,19 @@ def procedural_texture(size: int) -> npt.NDArray[np.uint8]: ...
 def release_storage() -> int: ...
 def warp_bilinear_u8(
     image: npt.NDArray[np.uint8],
-    map: list[list[float]],
-    rows: int,
-    cols: int,
-    side: float,
+    proj: _Projective,
     sampler: SamplerCore,
-    cval: Tuple[float, float, float, float],
+    outside: _Outside,
     srgb: bool,
     out: npt.NDArray[np.uint8],
-    reflect: bool = False,
 ) -> Dict[str, float]: ...
 def remap_bilinear_u8(
     image: npt.NDArray[np.uint8],
     uv: npt.NDArray[np.float32],
     sampler: SamplerCore,
-    cval: Tuple[float, float, float, float],
+    outside: _Outside,
     srgb: bool,
     out: npt.NDArray[np.uint8],
-    reflect: bool = False,
 ) -> Dict[str, float]: ...
 def map_jacobian(map_x: npt.NDArray[np.floating[Any]], map_y: npt.NDArray[np.floating[Any]]) -> npt.NDArray[Any]: ...
 def remap_coords(
@@ -239,12 +220,11 @@ class SceneCore:
     ]: ...
 
 def rasterize_scene(
-    scene: SceneCore, width: int, height: int, camera: Optional[_CameraTuple], derivatives: str, cull: str
+    scene: SceneCore, size: Tuple[int, int], camera: Optional[_CameraTuple], derivatives: str, cull: str
 ) -> Dict[str, npt.NDArray[np.generic]]: ...
 def render_frame(
     scene: SceneCore,
-    width: int,
-    height: int,
+    size: Tuple[int, int],
     camera: Optional[_CameraTuple],
     filter: Optional[str],
     mode: str,

@@ -142,6 +142,15 @@ def _coords(name: str, a: Any) -> np.ndarray:
     return np.ascontiguousarray(arr, dtype=np.float32).reshape(-1, 2)
 
 
+def _derivatives(duv_dx: Any, duv_dy: Any) -> Tuple[np.ndarray, np.ndarray, Tuple[int, ...]]:
+    """(..., 2) derivative arrays of one shape -> float32 (N, 2) each, and the leading shape."""
+    dx = _coords("duv_dx", duv_dx)
+    dy = _coords("duv_dy", duv_dy)
+    if dx.shape != dy.shape:
+        raise ValueError(f"duv_dx/duv_dy: shapes {np.shape(duv_dx)} and {np.shape(duv_dy)} differ")
+    return dx, dy, tuple(np.shape(duv_dx)[:-1])
+
+
 def _border(border: Any, channels: int) -> Tuple[float, float, float, float]:
     """Border colour in the texture's channel order (linear values), padded to 4."""
     if border is None:
@@ -451,7 +460,7 @@ class Texture:
             if out.shape != tuple(lead) + (c,):
                 raise ValueError(f"out: shape {out.shape}, need {tuple(lead) + (c,)}")
             out2 = out.reshape(-1, c)
-        res, st = self._core.sample(uvs, dx, dy, sp.core(filter, wu, wv, _border(border, c)), lvl,
+        res, st = self._core.sample((uvs, dx, dy), sp.core(filter, wu, wv, _border(border, c)), lvl,
                                     profile=bool(stats), out=out2)
         result = out if out is not None else res.reshape(tuple(lead) + (c,))
         if stats:
@@ -481,13 +490,8 @@ class Texture:
             (1, 0) where the footprint is a circle or a point. NaN input gives
             NaN; infinite input an infinite major axis.
         """
-        a = np.asarray(duv_dx)
-        dx = _coords("duv_dx", a)
-        dy = _coords("duv_dy", duv_dy)
-        if dx.shape != dy.shape:
-            raise ValueError(f"duv_dx/duv_dy: shapes {np.shape(duv_dx)} and {np.shape(duv_dy)} differ")
+        dx, dy, lead = _derivatives(duv_dx, duv_dy)
         r = self._core.footprint_axes(dx, dy)
-        lead = a.shape[:-1]
         return r[:, 0].reshape(lead), r[:, 1].reshape(lead), r[:, 2:4].reshape(tuple(lead) + (2,))
 
     def lod(self, duv_dx: Any, duv_dy: Any, *, lod_bias: float = 0.0, min_lod: Optional[float] = None,
@@ -497,24 +501,24 @@ class Texture:
         Parameters
         ----------
         duv_dx, duv_dy : array_like, shape (..., 2)
-            Derivatives in normalised units per pixel.
+            Derivatives in normalised units per pixel, as for :meth:`footprint_axes`.
+        lod_bias : float, optional
+            Added to lambda before the clamp.
+        min_lod, max_lod : float or None, optional
+            The clamp of lambda (None: unbounded), as in :meth:`sample`.
 
         Returns
         -------
         ndarray
             (...) float32. Zero derivatives give -inf (fully magnified); NaN gives NaN.
         """
-        a = np.asarray(duv_dx)
-        dx = _coords("duv_dx", a)
-        dy = _coords("duv_dy", duv_dy)
-        if dx.shape != dy.shape:
-            raise ValueError(f"duv_dx/duv_dy: shapes {np.shape(duv_dx)} and {np.shape(duv_dy)} differ")
+        dx, dy, lead = _derivatives(duv_dx, duv_dy)
         bias = _finite("lod_bias", lod_bias)
         lo = -math.inf if min_lod is None else _finite("min_lod", min_lod, allow_inf=True)
         hi = math.inf if max_lod is None else _finite("max_lod", max_lod, allow_inf=True)
         if lo > hi:
             raise ValueError(f"min_lod ({lo}) must not be above max_lod ({hi})")
-        return self._core.lod(dx, dy, bias, lo, hi).reshape(a.shape[:-1])
+        return self._core.lod(dx, dy, bias, lo, hi).reshape(lead)
 
     def __repr__(self) -> str:
         return (f"parvo.Texture({self.width}x{self.height}x{self.channels}, {self.dtype}, "

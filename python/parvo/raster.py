@@ -28,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _parvo
-from ._texture import FILTERS, WRAPS, Texture, _border, _check_name, _finite, _FromCore, _SamplerParams, _wraps
+from ._texture import FILTERS, WRAPS, Texture, _border, _check_name, _finite, _FromCore, _int_in as _int, _SamplerParams, _wraps
 
 RENDER_MODES: Tuple[str, ...] = tuple(_parvo.RENDER_MODES)
 """Render modes: texture, uv, lod, levels, aniso, cost."""
@@ -58,14 +58,6 @@ def _vec3(name: str, v: Any) -> Vec3:
     if not all(math.isfinite(x) for x in a):
         raise ValueError(f"{name}: must be finite, got {tuple(a)}")
     return (a[0], a[1], a[2])
-
-
-def _int(name: str, v: Any, lo: int, hi: int) -> int:
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
-        raise TypeError(f"{name}: expected an integer, got {type(v).__name__}")
-    if not lo <= int(v) <= hi:
-        raise ValueError(f"{name}: {int(v)} out of range; accepted {lo}..{hi}")
-    return int(v)
 
 
 def _size(width: Any, height: Any) -> Tuple[int, int]:
@@ -573,7 +565,7 @@ def rasterize(scene: Scene, width: int, height: int, *, camera: Optional[Camera]
     """
     core = _scene(scene)
     w, h = _size(width, height)
-    d = _parvo.rasterize_scene(core, w, h, _camera(_default_camera(scene, camera, w, h)), _deriv(derivatives),
+    d = _parvo.rasterize_scene(core, (w, h), _camera(_default_camera(scene, camera, w, h)), _deriv(derivatives),
                                _check_name("cull", cull, CULL_MODES))
     f32, i32 = np.float32, np.int32
     return GBuffer(uv=np.asarray(d["uv"], f32), duv_dx=np.asarray(d["duv_dx"], f32),
@@ -645,7 +637,7 @@ def render(scene: Scene, width: int, height: int, *, filter: Optional[str] = "tr
     ma = None if max_aniso is None else _int("max_aniso", max_aniso, 1, 1 << 16)
     fs = None if filter_spp is None else _int("filter_spp", filter_spp, 1, 1 << 16)
     pd = None if probe_density is None else _finite("probe_density", probe_density)
-    img, info = _parvo.render_frame(core, w, h, _camera(_default_camera(scene, camera, w, h)), filter, mode, lv, n, _deriv(derivatives),
+    img, info = _parvo.render_frame(core, (w, h), _camera(_default_camera(scene, camera, w, h)), filter, mode, lv, n, _deriv(derivatives),
                                     _check_name("cull", cull, CULL_MODES), wrap, _finite("lod_bias", lod_bias),
                                     bool(lambert), bool(legend), _int("seed", seed, 0, (1 << 64) - 1), ma, pd, fs)
     return (img, info) if stats else img

@@ -519,14 +519,14 @@ def _direct_bilinear(src: _Source, rows: int, cols: int, filter: str, wrap: str,
                      out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` for the projective map ``mlist`` (output pixel -> source pixel)."""
     return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.warp_bilinear_u8(
-        img, mlist, rows, cols, side, _bilinear(wrap, lin), lin, srgb, dst, reflect=reflect))
+        img, (mlist, rows, cols, side), _bilinear(wrap, lin), (lin, False, reflect), srgb, dst))
 
 
 def _direct_remap(src: _Source, rows: int, cols: int, filter: str, wrap: str, reflect: bool,
                   border_lin: npt.NDArray[np.float64], uv: F32, out: Optional[AnyArray]) -> Optional[AnyArray]:
     """:func:`_direct_u8` at the given coordinates (uv NaN where a pixel has no source point)."""
     return _direct_u8(src, rows, cols, filter, out, border_lin, lambda img, dst, srgb, lin: _parvo.remap_bilinear_u8(
-        img, uv, _bilinear(wrap, lin), lin, srgb, dst, reflect=reflect))
+        img, uv, _bilinear(wrap, lin), (lin, False, reflect), srgb, dst))
 
 def _needs_mipmaps(filter: str, rho_max: Optional[float]) -> bool:
     """Whether some footprint is above one texel (rho_max None: not known, assume so)."""
@@ -714,8 +714,8 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
         return direct
 
     def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-        core.remap_encoded(co.uv, co.dx, co.dy, sp.core(filt, wrap, wrap, border), cv4, ewa_rule, dst,
-                           scale=scale, reflect=reflect)
+        core.remap_encoded((co.uv, co.dx, co.dy), sp.core(filt, wrap, wrap, border), (cv4, ewa_rule, reflect), dst,
+                           scale=scale)
     return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, co.rho_max), o, one)
 
 
@@ -781,9 +781,7 @@ def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequen
     Returns
     -------
     ndarray
-        (rows, cols) for a 2-D image, (rows, cols, C) otherwise, with the
-        image's dtype (integers rounded to nearest and clipped), or ``out``.
-        float64 images are sampled in float32 and returned as float64.
+        As :func:`remap`: (rows, cols[, C]) in the image's dtype, or ``out``.
 
     Raises
     ------
@@ -851,39 +849,19 @@ def warp_affine(image: Any, A: npt.ArrayLike, output_shape: Optional[Sequence[in
     inverse_map : bool, optional
         False (default): ``A`` maps input to output pixel coordinates (cv2's
         default); True: output to input (cv2's ``WARP_INVERSE_MAP``).
-    filter : str, optional
-        One of ``parvo.FILTERS``; default ``"aniso"``
-        (``parvo.warp.DEFAULT_FILTER``). See :func:`remap`.
-    border : str, optional
-        ``"constant"`` (default), ``"edge"``, ``"wrap"``, ``"symmetric"``,
-        ``"reflect"`` or a name of ``parvo.WRAPS``; see :func:`remap`.
-    cval : float or sequence of float, optional
-        Value outside the image for ``border="constant"``, in the image's
-        units; one value or one per channel.
-    srgb : bool or None, optional
-        As for :func:`remap`: None treats uint8 RGB / RGBA as sRGB.
-    out : ndarray, optional
-        Array to write into, (rows, cols[, C]), the image's dtype or a float
-        dtype.
-    max_aniso, probe_density, spp, lod_bias, min_lod, max_lod : optional
-        The sampler's parameters, as for :meth:`parvo.Texture.sample`; see
-        :func:`remap`.
+    filter, border, cval, srgb, out, max_aniso, probe_density, spp, lod_bias, min_lod, max_lod
+        As for :func:`warp_perspective` (and :func:`remap`).
 
     Returns
     -------
     ndarray
-        (rows, cols) or (rows, cols, C), the image's dtype (integers rounded
-        and clipped; float64 sampled in float32), or ``out``.
+        (rows, cols[, C]), as for :func:`warp_perspective`.
 
     Raises
     ------
-    TypeError
-        ``image``, ``A`` or ``out`` of an unsupported dtype or type;
-        non-integer ``output_shape``; names that are not strings.
-    ValueError
-        ``A`` of the wrong shape, non-finite or singular; ``output_shape``
-        zero, negative or too large; ``out`` or ``cval`` of the wrong shape;
-        unknown names.
+    TypeError, ValueError
+        As for :func:`warp_perspective`, with ``A`` (of the wrong shape,
+        non-finite or singular) in place of ``H``.
 
     See Also
     --------
@@ -927,6 +905,6 @@ def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, 
     sp = sampler
 
     def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-        core.warp_projective(mlist, rows, cols, side, sp.core(filt, wrap, wrap, border), cv4, derivs, ewa_rule,
-                             dst, scale=scale, reflect=reflect)
+        core.warp_projective((mlist, rows, cols, side), sp.core(filt, wrap, wrap, border), derivs,
+                             (cv4, ewa_rule, reflect), dst, scale=scale)
     return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, rho), o, one)

@@ -4,17 +4,10 @@
 use parvo_core::*;
 use std::time::Instant;
 
-fn noise(len: usize) -> Vec<u8> {
-    let mut x = 12345u32;
-    (0..len)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            (x >> 24) as u8
-        })
-        .collect()
-}
+// The unit tests' noise generator, shared rather than copied.
+#[path = "../src/testutil.rs"]
+#[allow(dead_code)]
+mod testutil;
 
 fn median_ms(data: &[u8], w: u32, h: u32, c: u32, opts: TextureOptions, reps: usize) -> (f64, f64) {
     let mut ts = vec![];
@@ -72,7 +65,7 @@ fn main() {
         cases = vec![(2048, 2048, 4), (4000, 3000, 3)];
     }
     for (w, h, c) in cases {
-        let data = noise((w * h * c) as usize);
+        let data = testutil::noise((w * h * c) as usize, 12345);
         for &srgb in &srgbs {
             for &mipmaps in &mips {
                 let (med, min) = median_ms(&data, w, h, c, TextureOptions { srgb, mipmaps, ..Default::default() }, reps);

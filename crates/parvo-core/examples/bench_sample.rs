@@ -16,7 +16,7 @@
 //! identical counters) before its time is printed. `--simd-only` times the
 //! scalar reference once.
 
-use parvo_core::{Backend, Filter, Footprint, Lod, MipMode, Sampler, Stats, Texture, TextureOptions, Wrap};
+use parvo_core::{Backend, Cost, Filter, Footprint, Lod, MipMode, Sampler, Stats, Texture, TextureOptions, Wrap};
 use std::time::Instant;
 
 const W: usize = 1024;
@@ -193,7 +193,7 @@ fn main() {
                 label,
                 if srgb { "srgb" } else { "linear" },
                 cells.join(" "),
-                sts[0].texel_reads_per_sample()
+                sts[0].per_sample(Cost::TexelReads)
             );
         }
     }

@@ -139,24 +139,20 @@ impl std::ops::AddAssign for Stats {
 }
 
 impl Stats {
-    fn per_sample(&self, count: u64) -> f64 {
-        count as f64 / self.samples.max(1) as f64
-    }
+    /// One counter's total over the call.
     #[must_use]
-    pub fn texel_reads_per_sample(&self) -> f64 {
-        self.per_sample(self.texel_reads)
+    pub fn count(&self, c: Cost) -> u64 {
+        match c {
+            Cost::TexelReads => self.texel_reads,
+            Cost::Lerps => self.lerps,
+            Cost::Weights => self.weights,
+            Cost::Probes => self.probes,
+        }
     }
+    /// One counter's mean per sample (0 when there were no samples).
     #[must_use]
-    pub fn lerps_per_sample(&self) -> f64 {
-        self.per_sample(self.lerps)
-    }
-    #[must_use]
-    pub fn weights_per_sample(&self) -> f64 {
-        self.per_sample(self.weights)
-    }
-    #[must_use]
-    pub fn probes_per_sample(&self) -> f64 {
-        self.per_sample(self.probes)
+    pub fn per_sample(&self, c: Cost) -> f64 {
+        self.count(c) as f64 / self.samples.max(1) as f64
     }
 }
 

@@ -558,8 +558,8 @@ fn profiles_agree_with_the_totals_and_across_backends() {
         let mut out = vec![0.0; n * 4];
         let (st, p) = t.sample_profiled(&s, &uv, lod, &mut out, Backend::Scalar).unwrap();
         assert_eq!(p.samples(), n as u64);
-        assert!((p.mean(Cost::TexelReads) - st.texel_reads_per_sample()).abs() < 1e-9);
-        assert!((p.mean(Cost::Probes) - st.probes_per_sample()).abs() < 1e-9);
+        assert!((p.mean(Cost::TexelReads) - st.per_sample(Cost::TexelReads)).abs() < 1e-9);
+        assert!((p.mean(Cost::Probes) - st.per_sample(Cost::Probes)).abs() < 1e-9);
         assert!(p.quantile(Cost::TexelReads, 0.99) <= p.max(Cost::TexelReads));
         assert!(p.quantile(Cost::TexelReads, 0.0) <= p.quantile(Cost::TexelReads, 0.5));
         let (st2, p2) = t.sample_profiled(&s, &uv, lod, &mut out, Backend::Auto).unwrap();

@@ -93,17 +93,56 @@ impl SamplerCore {
     }
 }
 
-/// Optional (N, 2) derivative arrays as texel-pair slices (C-contiguous required).
-type Pairs<'a> = Option<&'a [[f32; 2]]>;
-fn derivative_pairs<'a>(
-    duv_dx: &'a Option<PyReadonlyArray2<'_, f32>>,
-    duv_dy: &'a Option<PyReadonlyArray2<'_, f32>>,
-) -> PyResult<(Pairs<'a>, Pairs<'a>)> {
-    let dx = duv_dx.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
-    let dy = duv_dy.as_ref().map(|a| a.as_slice().map(as_pairs)).transpose();
-    match (dx, dy) {
-        (Ok(a), Ok(b)) => Ok((a, b)),
-        _ => Err(arg_err("duv_dx/duv_dy: must be C-contiguous")),
+/// An (N, 2) float32 array as texel pairs (C order: `as_slice` would also take
+/// a Fortran-ordered array and read it transposed).
+fn pairs<'a>(name: &str, a: &'a PyReadonlyArray2<'_, f32>) -> PyResult<&'a [[f32; 2]]> {
+    if a.shape()[1] != 2 || !a.is_c_contiguous() {
+        return Err(arg_err(format!("{name}: expected a C-contiguous (N, 2) array, got shape {:?}", a.shape())));
+    }
+    Ok(as_pairs(a.as_slice().map_err(|_| arg_err(format!("{name}: must be C-contiguous")))?))
+}
+
+/// Sample points as Python passes them: (N, 2) uv with (N, 2) duv_dx, duv_dy, or neither.
+type Points<'py> = (PyReadonlyArray2<'py, f32>, Option<PyReadonlyArray2<'py, f32>>, Option<PyReadonlyArray2<'py, f32>>);
+type Derivatives<'a> = Option<(&'a [[f32; 2]], &'a [[f32; 2]])>;
+
+fn points<'a>(p: &'a Points<'_>) -> PyResult<(&'a [[f32; 2]], Derivatives<'a>)> {
+    let uv = pairs("uv", &p.0)?;
+    let d = match (&p.1, &p.2) {
+        (Some(a), Some(b)) => Some((pairs("duv_dx", a)?, pairs("duv_dy", b)?)),
+        (None, None) => None,
+        _ => return Err(arg_err("duv_dx/duv_dy: give both or neither")),
+    };
+    Ok((uv, d))
+}
+
+/// What a warp writes off the image, as Python passes it: (cval, linear per
+/// channel; ewa_magnify_bilinear; reflect): the core's `RemapOptions`.
+type Outside = ([f32; 4], bool, bool);
+
+fn remap_options(o: Outside) -> parvo_core::warp::RemapOptions {
+    parvo_core::warp::RemapOptions { cval: o.0, ewa_magnify_bilinear: o.1, reflect: o.2, backend: backend() }
+}
+
+/// A projective warp as Python passes it: (map, output pixel -> source pixel,
+/// row-major 3 x 3; output rows; output cols; side, the sign of w where the
+/// image lies), with the sampler, whether to pass derivatives, and `outside`.
+type Projective = ([[f64; 3]; 3], u32, u32, f64);
+
+fn warp_params(proj: Projective, sampler: Sampler, derivatives: bool, outside: Outside) -> parvo_core::warp::WarpParams {
+    let o = remap_options(outside);
+    let (map, rows, cols, side) = proj;
+    parvo_core::warp::WarpParams {
+        map,
+        rows,
+        cols,
+        sampler,
+        derivatives,
+        side,
+        cval: o.cval,
+        ewa_magnify_bilinear: o.ewa_magnify_bilinear,
+        reflect: o.reflect,
+        backend: o.backend,
     }
 }
 
@@ -162,14 +201,10 @@ fn options(srgb: bool, mip_filter: &str, max_texels: u64, mipmaps: bool) -> PyRe
 fn stats_dict<'py>(py: Python<'py>, st: &Stats, profile: Option<&CostProfile>) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("samples", st.samples)?;
-    d.set_item("texel_reads", st.texel_reads)?;
-    d.set_item("lerps", st.lerps)?;
-    d.set_item("weights", st.weights)?;
-    d.set_item("probes", st.probes)?;
-    d.set_item("texel_reads_per_sample", st.texel_reads_per_sample())?;
-    d.set_item("lerps_per_sample", st.lerps_per_sample())?;
-    d.set_item("weights_per_sample", st.weights_per_sample())?;
-    d.set_item("probes_per_sample", st.probes_per_sample())?;
+    for c in Cost::ALL {
+        d.set_item(c.name(), st.count(c))?;
+        d.set_item(format!("{}_per_sample", c.name()), st.per_sample(c))?;
+    }
     if let Some(p) = profile {
         for c in Cost::ALL {
             d.set_item(format!("{}_p99", c.name()), p.quantile(c, 0.99))?;
@@ -302,29 +337,23 @@ impl TextureCore {
 
     /// Sample (N, 2) uv; returns ((N, C) float32, stats dict). With `profile`,
     /// the dict also has the 99th percentile and maximum per sample of each counter.
-    #[pyo3(signature = (uv, duv_dx, duv_dy, sampler, level, profile=false, out=None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (points, sampler, level, profile=false, out=None))]
     fn sample<'py>(
         &self,
         py: Python<'py>,
-        uv: PyReadonlyArray2<'py, f32>,
-        duv_dx: Option<PyReadonlyArray2<'py, f32>>,
-        duv_dy: Option<PyReadonlyArray2<'py, f32>>,
+        points: Points<'py>,
         sampler: &SamplerCore,
         level: Option<f32>,
         profile: bool,
         out: Option<Bound<'py, PyArray2<f32>>>,
     ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
         let sampler = &sampler.inner;
-        let n = uv.shape()[0];
-        let c = self.channels as usize;
-        let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
-        let (dx, dy) = derivative_pairs(&duv_dx, &duv_dy)?;
-        let lod = match (level, dx, dy) {
-            (Some(l), _, _) => Lod::Level(l),
-            (None, Some(a), Some(b)) => Lod::Derivatives { duv_dx: a, duv_dy: b },
-            (None, None, None) => Lod::Base,
-            _ => return Err(arg_err("duv_dx/duv_dy: give both or neither")),
+        let (uvs, d) = crate::points(&points)?;
+        let (n, c) = (uvs.len(), self.channels as usize);
+        let lod = match (level, d) {
+            (Some(l), _) => Lod::Level(l),
+            (None, Some((a, b))) => Lod::Derivatives { duv_dx: a, duv_dy: b },
+            (None, None) => Lod::Base,
         };
         let arr = match out {
             Some(o) => {
@@ -354,9 +383,8 @@ impl TextureCore {
         duv_dx: PyReadonlyArray2<'py, f32>,
         duv_dy: PyReadonlyArray2<'py, f32>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let n = duv_dx.shape()[0];
-        let a = as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?);
-        let b = as_pairs(duv_dy.as_slice().map_err(|_| arg_err("duv_dy: must be C-contiguous"))?);
+        let (a, b) = (pairs("duv_dx", &duv_dx)?, pairs("duv_dy", &duv_dy)?);
+        let n = a.len();
         let t = self.inner.clone();
         let v = guarded(py, move || -> parvo_core::Result<Vec<f32>> {
             let mut o = vec![[0.0f32; 4]; a.len()];
@@ -367,76 +395,47 @@ impl TextureCore {
         PyArray1::from_vec(py, v).reshape([n, 4])
     }
 
-    /// Warp this texture through the projective map `map` (output pixel ->
-    /// source pixel, row-major 3 x 3) into `out`, a C-contiguous (rows * cols, C)
-    /// uint8, uint16 or float32 array (float32: encoded values times `scale`).
-    /// `cval` is linear; `reflect` folds source points as numpy's `reflect`
-    /// border (parvo_core::warp::reflect_coords). Returns the stats dict.
-    #[pyo3(signature = (map, rows, cols, side, sampler, cval, derivatives, ewa_magnify_bilinear, out, scale=1.0, reflect=false))]
+    /// Warp this texture through the projective map `proj` (see [`Projective`])
+    /// into `out`, a C-contiguous (rows * cols, C) uint8, uint16 or float32 array
+    /// (float32: encoded values times `scale`); `outside.2` (reflect) folds source
+    /// points as numpy's `reflect` border (parvo_core::warp::reflect_coords).
+    /// Returns the stats dict.
+    #[pyo3(signature = (proj, sampler, derivatives, outside, out, scale=1.0))]
     #[allow(clippy::too_many_arguments)]
     fn warp_projective<'py>(
         &self,
         py: Python<'py>,
-        map: [[f64; 3]; 3],
-        rows: u32,
-        cols: u32,
-        side: f64,
+        proj: Projective,
         sampler: &SamplerCore,
-        cval: [f32; 4],
         derivatives: bool,
-        ewa_magnify_bilinear: bool,
+        outside: Outside,
         out: Bound<'py, PyAny>,
         scale: f32,
-        reflect: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        use parvo_core::warp::{warp_projective, WarpParams};
-        let p = WarpParams {
-            map,
-            rows,
-            cols,
-            sampler: sampler.inner,
-            derivatives,
-            side,
-            cval,
-            ewa_magnify_bilinear,
-            reflect,
-            backend: backend(),
-        };
+        let p = warp_params(proj, sampler.inner, derivatives, outside);
         let t = &self.inner;
-        let st = with_output(py, &out, scale, |o| warp_projective(t, &p, o))?;
+        let st = with_output(py, &out, scale, |o| parvo_core::warp::warp_projective(t, &p, o))?;
         stats_dict(py, &st, None)
     }
 
     /// Sample (N, 2) uv (with optional (N, 2) derivatives) and encode the result
     /// into `out`, (N, C) uint8, uint16 or float32, in one pass; non-finite uv get
-    /// the linear `cval`; `reflect` as for `warp_projective`. Returns the stats dict.
-    #[pyo3(signature = (uv, duv_dx, duv_dy, sampler, cval, ewa_magnify_bilinear, out, scale=1.0, reflect=false))]
-    #[allow(clippy::too_many_arguments)]
+    /// the linear cval of `outside`, as for `warp_projective`. Returns the stats dict.
+    #[pyo3(signature = (points, sampler, outside, out, scale=1.0))]
     fn remap_encoded<'py>(
         &self,
         py: Python<'py>,
-        uv: PyReadonlyArray2<'py, f32>,
-        duv_dx: Option<PyReadonlyArray2<'py, f32>>,
-        duv_dy: Option<PyReadonlyArray2<'py, f32>>,
+        points: Points<'py>,
         sampler: &SamplerCore,
-        cval: [f32; 4],
-        ewa_magnify_bilinear: bool,
+        outside: Outside,
         out: Bound<'py, PyAny>,
         scale: f32,
-        reflect: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let sampler = &sampler.inner;
-        let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
-        let d = match derivative_pairs(&duv_dx, &duv_dy)? {
-            (Some(a), Some(b)) => Some((a, b)),
-            (None, None) => None,
-            _ => return Err(arg_err("duv_dx/duv_dy: give both or neither")),
-        };
+        let (uvs, d) = crate::points(&points)?;
         let t = &self.inner;
-        let st = with_output(py, &out, scale, |o| {
-            let opts = parvo_core::warp::RemapOptions { cval, ewa_magnify_bilinear, reflect, backend: backend() };
-            parvo_core::warp::remap_encoded(t, sampler, uvs, d, &opts, o)
-        })?;
+        let opts = remap_options(outside);
+        let st = with_output(py, &out, scale, |o| parvo_core::warp::remap_encoded(t, sampler, uvs, d, &opts, o))?;
         stats_dict(py, &st, None)
     }
 
@@ -449,9 +448,8 @@ impl TextureCore {
         min_lod: f32,
         max_lod: f32,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let n = duv_dx.shape()[0];
-        let a = as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?);
-        let b = as_pairs(duv_dy.as_slice().map_err(|_| arg_err("duv_dy: must be C-contiguous"))?);
+        let (a, b) = (pairs("duv_dx", &duv_dx)?, pairs("duv_dy", &duv_dy)?);
+        let n = a.len();
         let arr = unsafe { PyArray1::<f32>::new(py, [n], false) };
         {
             let mut rw = arr.readwrite();
@@ -474,34 +472,16 @@ fn cli_main(py: Python<'_>, argv: Vec<String>) -> PyResult<i32> {
 /// cols, C) uint8, sampled where the image lies (no texture is built on CPUs
 /// with AVX-512; elsewhere a level-0 texture). Returns the stats dict.
 #[pyfunction]
-#[pyo3(signature = (image, map, rows, cols, side, sampler, cval, srgb, out, reflect=false))]
-#[allow(clippy::too_many_arguments)]
 fn warp_bilinear_u8<'py>(
     py: Python<'py>,
     image: PyReadonlyArray3<'py, u8>,
-    map: [[f64; 3]; 3],
-    rows: u32,
-    cols: u32,
-    side: f64,
+    proj: Projective,
     sampler: &SamplerCore,
-    cval: [f32; 4],
+    outside: Outside,
     srgb: bool,
     out: Bound<'py, PyArray2<u8>>,
-    reflect: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use parvo_core::warp::WarpParams;
-    let p = WarpParams {
-        map,
-        rows,
-        cols,
-        sampler: sampler.inner,
-        derivatives: false,
-        side,
-        cval,
-        ewa_magnify_bilinear: false,
-        reflect,
-        backend: backend(),
-    };
+    let p = warp_params(proj, sampler.inner, false, outside);
     let (data, w, h, c) = texels("image", &image)?;
     let st = writable(&out, |o| guarded(py, || parvo_core::warp::warp_bilinear_u8(data, w, h, c, srgb, &p, o)))?
         .map_err(core_err)?;
@@ -511,25 +491,19 @@ fn warp_bilinear_u8<'py>(
 /// A bilinear remap of an 8-bit (H, W, C) image sampled where it lies, at the
 /// normalised coordinates `uv` (N, 2), encoded into `out` (N, C).
 #[pyfunction]
-#[pyo3(signature = (image, uv, sampler, cval, srgb, out, reflect=false))]
-#[allow(clippy::too_many_arguments)]
 fn remap_bilinear_u8<'py>(
     py: Python<'py>,
     image: PyReadonlyArray3<'py, u8>,
     uv: PyReadonlyArray2<'py, f32>,
     sampler: &SamplerCore,
-    cval: [f32; 4],
+    outside: Outside,
     srgb: bool,
     out: Bound<'py, PyArray2<u8>>,
-    reflect: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let sampler = &sampler.inner;
     let (data, w, h, c) = texels("image", &image)?;
-    if uv.shape()[1] != 2 || !uv.is_c_contiguous() {
-        return Err(arg_err(format!("uv: expected a C-contiguous (N, 2) array, got {:?}", uv.shape())));
-    }
-    let uvs = as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?);
-    let opts = parvo_core::warp::RemapOptions { cval, ewa_magnify_bilinear: false, reflect, backend: backend() };
+    let uvs = pairs("uv", &uv)?;
+    let opts = remap_options(outside);
     let st = writable(&out, |o| {
         guarded(py, || parvo_core::warp::remap_bilinear_u8(data, w, h, c, srgb, sampler, uvs, &opts, o))
     })?
@@ -581,26 +555,34 @@ fn _bench_native(
     repeats: usize,
 ) -> PyResult<f64> {
     let sampler = sampler.inner;
-    let (uv, dx, dy) = (
-        as_pairs(uv.as_slice().map_err(|_| arg_err("uv: must be C-contiguous"))?),
-        as_pairs(duv_dx.as_slice().map_err(|_| arg_err("duv_dx: must be C-contiguous"))?),
-        as_pairs(duv_dy.as_slice().map_err(|_| arg_err("duv_dy: must be C-contiguous"))?),
-    );
+    let (uv, dx, dy) = (pairs("uv", &uv)?, pairs("duv_dx", &duv_dx)?, pairs("duv_dy", &duv_dy)?);
     let t = texture.inner.clone();
     let be = backend();
-    let r = guarded(py, move || -> parvo_core::Result<f64> {
-        let mut out = vec![0.0f32; uv.len() * t.channels() as usize];
-        let mut times = Vec::with_capacity(repeats.max(1));
-        for _ in 0..repeats.max(1) {
-            let t0 = std::time::Instant::now();
-            t.sample_with(&sampler, uv, Lod::Derivatives { duv_dx: dx, duv_dy: dy }, &mut out, be)?;
-            times.push(t0.elapsed().as_secs_f64());
-        }
-        times.sort_by(|a, b| a.total_cmp(b));
-        Ok(times[times.len() / 2])
-    })?;
-    r.map_err(core_err)
+    let mut out = vec![0.0f32; uv.len() * t.channels() as usize];
+    let lod = Lod::Derivatives { duv_dx: dx, duv_dy: dy };
+    guarded(py, move || median_seconds(repeats, || t.sample_with(&sampler, uv, lod, &mut out, be).map(drop)))?
+        .map_err(core_err)
 }
+
+/// Median seconds over `repeats` (at least one) runs of `f`, for the `_bench_*` entry points.
+pub(crate) fn median_seconds<E>(repeats: usize, mut f: impl FnMut() -> Result<(), E>) -> Result<f64, E> {
+    let mut times = Vec::with_capacity(repeats.max(1));
+    for _ in 0..repeats.max(1) {
+        let t0 = std::time::Instant::now();
+        f()?;
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    Ok(times[times.len() / 2])
+}
+
+/// Register pyfunctions on a module, one line per list.
+macro_rules! add_functions {
+    ($m:expr, $($f:ident),+ $(,)?) => {
+        $( $m.add_function(wrap_pyfunction!($f, $m)?)?; )+
+    };
+}
+pub(crate) use add_functions;
 
 /// The two maps of a remap as one element type: both float32 or both float64
 /// (python/parvo/warp.py converts other dtypes and mixed pairs first).
@@ -751,12 +733,11 @@ fn remap_coords<'py>(
     derivatives: bool,
     jacobian: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<RemapCoordsOut<'py>> {
+    // One body for both map dtypes; `size` is the image's (width, height).
     fn run<'py, T: numpy::Element + parvo_core::warp::Real>(
         py: Python<'py>,
-        a: &PyReadonlyArray2<'py, T>,
-        b: &PyReadonlyArray2<'py, T>,
-        width: u32,
-        height: u32,
+        (a, b): (&PyReadonlyArray2<'py, T>, &PyReadonlyArray2<'py, T>),
+        (width, height): (u32, u32),
         derivatives: bool,
         jacobian: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<RemapCoordsOut<'py>> {
@@ -800,8 +781,8 @@ fn remap_coords<'py>(
         Ok((uv, dx, dy, res.any_invalid, res.rho_max))
     }
     match map_pair(map_x, map_y)? {
-        MapPair::F32(a, b) => run(py, &a, &b, width, height, derivatives, jacobian),
-        MapPair::F64(a, b) => run(py, &a, &b, width, height, derivatives, jacobian),
+        MapPair::F32(a, b) => run(py, (&a, &b), (width, height), derivatives, jacobian),
+        MapPair::F64(a, b) => run(py, (&a, &b), (width, height), derivatives, jacobian),
     }
 }
 
@@ -809,18 +790,11 @@ fn remap_coords<'py>(
 fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<TextureCore>()?;
     m.add_class::<SamplerCore>()?;
-    m.add_function(wrap_pyfunction!(cli_main, m)?)?;
-    m.add_function(wrap_pyfunction!(plane_scene, m)?)?;
-    m.add_function(wrap_pyfunction!(warp_bilinear_u8, m)?)?;
-    m.add_function(wrap_pyfunction!(remap_bilinear_u8, m)?)?;
-    m.add_function(wrap_pyfunction!(map_jacobian, m)?)?;
-    m.add_function(wrap_pyfunction!(release_storage, m)?)?;
-    m.add_function(wrap_pyfunction!(remap_coords, m)?)?;
-    m.add_function(wrap_pyfunction!(procedural_texture, m)?)?;
-    m.add_function(wrap_pyfunction!(_bench_native, m)?)?;
-    m.add_function(wrap_pyfunction!(_backend, m)?)?;
-    m.add_function(wrap_pyfunction!(srgb_decode, m)?)?;
-    m.add_function(wrap_pyfunction!(srgb_encode, m)?)?;
+    add_functions!(
+        m,
+        cli_main, plane_scene, warp_bilinear_u8, remap_bilinear_u8, map_jacobian, release_storage,
+        remap_coords, procedural_texture, _bench_native, _backend, srgb_decode, srgb_encode,
+    );
     errors::register(m)?;
     // The limits Python checks arguments against (the core's, not copies of them).
     m.add("MAX_ANISO", parvo_core::MAX_ANISO)?;

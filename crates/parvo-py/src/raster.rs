@@ -265,16 +265,16 @@ fn gbuffer_dict<'py>(py: Python<'py>, g: GBuffer) -> PyResult<Bound<'py, PyDict>
 
 /// The G-buffer of a scene as a dict of arrays.
 #[pyfunction]
-#[pyo3(signature = (scene, width, height, camera, derivatives, cull))]
+#[pyo3(signature = (scene, size, camera, derivatives, cull))]
 fn rasterize_scene<'py>(
     py: Python<'py>,
     scene: PyRef<'py, SceneCore>,
-    width: u32,
-    height: u32,
+    size: (u32, u32),
     camera: Option<CameraTuple>,
     derivatives: &str,
     cull: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let (width, height) = size;
     check_size(width, height)?;
     let cam = camera.as_ref().map(camera_from).transpose()?;
     let opts = RasterOptions { derivatives: parse::<Derivatives>(derivatives)?, cull: parse::<Cull>(cull)?, band_rows: 0 };
@@ -285,13 +285,12 @@ fn rasterize_scene<'py>(
 
 /// Render a scene: ((H, W, 3) float32 linear RGB, info dict).
 #[pyfunction]
-#[pyo3(signature = (scene, width, height, camera, filter, mode, level, spp, derivatives, cull, wrap, lod_bias, lambert, legend, seed, max_aniso=None, probe_density=None, filter_spp=None))]
+#[pyo3(signature = (scene, size, camera, filter, mode, level, spp, derivatives, cull, wrap, lod_bias, lambert, legend, seed, max_aniso=None, probe_density=None, filter_spp=None))]
 #[allow(clippy::too_many_arguments)]
 fn render_frame<'py>(
     py: Python<'py>,
     scene: PyRef<'py, SceneCore>,
-    width: u32,
-    height: u32,
+    size: (u32, u32),
     camera: Option<CameraTuple>,
     filter: Option<&str>,
     mode: &str,
@@ -308,6 +307,7 @@ fn render_frame<'py>(
     probe_density: Option<f32>,
     filter_spp: Option<u32>,
 ) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyDict>)> {
+    let (width, height) = size;
     check_size(width, height)?;
     let cam = camera.as_ref().map(camera_from).transpose()?;
     let opts = RenderOptions {
@@ -337,7 +337,7 @@ fn render_frame<'py>(
     d.set_item("lerps", r.stats.lerps)?;
     d.set_item("weights", r.stats.weights)?;
     d.set_item("probes", r.stats.probes)?;
-    d.set_item("probes_per_sample", r.stats.probes_per_sample())?;
+    d.set_item("probes_per_sample", r.stats.per_sample(parvo_core::Cost::Probes))?;
     d.set_item("texel_reads_per_sample", r.texel_reads_per_sample())?;
     d.set_item("texel_reads_per_pixel", r.texel_reads_per_pixel())?;
     d.set_item("lerps_per_sample", r.stats.lerps as f64 / r.stats.samples.max(1) as f64)?;
@@ -365,18 +365,8 @@ fn _bench_render(py: Python<'_>, scene: PyRef<'_, SceneCore>, width: u32, height
         ..Default::default()
     };
     let s = &scene.inner;
-    let r = guarded(py, || -> parvo_core::Result<f64> {
-        let mut t = Vec::new();
-        for _ in 0..repeats.max(1) {
-            let t0 = std::time::Instant::now();
-            let r = render_scene(s, None, width, height, &opts, None)?;
-            t.push(t0.elapsed().as_secs_f64());
-            std::hint::black_box(r);
-        }
-        t.sort_by(|a, b| a.total_cmp(b));
-        Ok(t[t.len() / 2])
-    })?;
-    r.map_err(core_err)
+    let run = || render_scene(s, None, width, height, &opts, None).map(|r| drop(std::hint::black_box(r)));
+    guarded(py, || crate::median_seconds(repeats, run))?.map_err(core_err)
 }
 
 // ---------------------------------------------------------------- surfaces
@@ -631,32 +621,18 @@ fn load_scene_file<'py>(
 #[pyfunction]
 #[pyo3(signature = (path, repeats=1))]
 fn _bench_load_scene(py: Python<'_>, path: std::path::PathBuf, repeats: usize) -> PyResult<f64> {
-    let r = guarded(py, move || -> Result<f64, String> {
-        let mut t = Vec::new();
-        for _ in 0..repeats.max(1) {
-            let t0 = std::time::Instant::now();
-            let s = parvo_scene::load(&path, &Default::default()).map_err(|e| e.to_string())?;
-            t.push(t0.elapsed().as_secs_f64());
-            std::hint::black_box(s);
-        }
-        t.sort_by(|a, b| a.total_cmp(b));
-        Ok(t[t.len() / 2])
-    })?;
-    r.map_err(verr)
+    let run = || parvo_scene::load(&path, &Default::default()).map(|s| drop(std::hint::black_box(s)));
+    guarded(py, || crate::median_seconds(repeats, run))?.map_err(|e| verr(e.to_string()))
 }
 
 /// Register the renderer's functions and classes on the extension module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SceneCore>()?;
-    m.add_function(wrap_pyfunction!(rasterize_scene, m)?)?;
-    m.add_function(wrap_pyfunction!(render_frame, m)?)?;
-    m.add_function(wrap_pyfunction!(_bench_render, m)?)?;
-    m.add_function(wrap_pyfunction!(surface_patches, m)?)?;
-    m.add_function(wrap_pyfunction!(surface_mesh, m)?)?;
-    m.add_function(wrap_pyfunction!(encode_srgb8, m)?)?;
-    m.add_function(wrap_pyfunction!(default_texture, m)?)?;
-    m.add_function(wrap_pyfunction!(load_scene_file, m)?)?;
-    m.add_function(wrap_pyfunction!(_bench_load_scene, m)?)?;
+    crate::add_functions!(
+        m,
+        rasterize_scene, render_frame, _bench_render, surface_patches, surface_mesh, encode_srgb8,
+        default_texture, load_scene_file, _bench_load_scene,
+    );
     m.add("SCENES", PyTuple::new(m.py(), scenes::SCENES)?)?;
     m.add("RENDER_MODES", PyTuple::new(m.py(), Mode::names())?)?;
     m.add("DERIVATIVES", PyTuple::new(m.py(), Derivatives::names())?)?;

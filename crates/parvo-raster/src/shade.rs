@@ -159,7 +159,7 @@ pub struct Rendered {
 impl Rendered {
     /// Mean texel reads per covered sample.
     pub fn texel_reads_per_sample(&self) -> f64 {
-        self.stats.texel_reads as f64 / self.stats.samples.max(1) as f64
+        self.stats.per_sample(parvo_core::Cost::TexelReads)
     }
     /// Mean texel reads per covered pixel (spp x per sample under supersampling).
     pub fn texel_reads_per_pixel(&self) -> f64 {
