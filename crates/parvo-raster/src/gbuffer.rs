@@ -112,39 +112,38 @@ impl GBuffer {
 }
 
 /// Owned band-sized G-buffer storage (per worker thread), viewed as a [`GBand`].
-#[derive(Default)]
-pub(crate) struct BandStore {
-    pub uv: Vec<[f32; 2]>,
-    pub duv_dx: Vec<[f32; 2]>,
-    pub duv_dy: Vec<[f32; 2]>,
-    pub depth: Vec<f32>,
-    pub mask: Vec<bool>,
-    pub texture_id: Vec<u32>,
-    pub material_id: Vec<u32>,
-    pub normal: Vec<[f32; 3]>,
+/// Only the vectors of the inner [`GBuffer`] are used: they grow to the
+/// largest band asked for; its width and height stay 0.
+pub(crate) struct BandStore(GBuffer);
+
+impl Default for BandStore {
+    fn default() -> Self {
+        BandStore(GBuffer::new(0, 0))
+    }
 }
 
 impl BandStore {
     pub fn view(&mut self, n: usize) -> GBand<'_> {
-        if self.uv.len() < n {
-            self.uv.resize(n, [0.0; 2]);
-            self.duv_dx.resize(n, [0.0; 2]);
-            self.duv_dy.resize(n, [0.0; 2]);
-            self.depth.resize(n, 0.0);
-            self.mask.resize(n, false);
-            self.texture_id.resize(n, NO_ID);
-            self.material_id.resize(n, NO_ID);
-            self.normal.resize(n, [0.0; 3]);
+        let b = &mut self.0;
+        if b.uv.len() < n {
+            b.uv.resize(n, [0.0; 2]);
+            b.duv_dx.resize(n, [0.0; 2]);
+            b.duv_dy.resize(n, [0.0; 2]);
+            b.depth.resize(n, 0.0);
+            b.mask.resize(n, false);
+            b.texture_id.resize(n, NO_ID);
+            b.material_id.resize(n, NO_ID);
+            b.normal.resize(n, [0.0; 3]);
         }
         GBand {
-            uv: &mut self.uv[..n],
-            duv_dx: &mut self.duv_dx[..n],
-            duv_dy: &mut self.duv_dy[..n],
-            depth: &mut self.depth[..n],
-            mask: &mut self.mask[..n],
-            texture_id: &mut self.texture_id[..n],
-            material_id: &mut self.material_id[..n],
-            normal: &mut self.normal[..n],
+            uv: &mut b.uv[..n],
+            duv_dx: &mut b.duv_dx[..n],
+            duv_dy: &mut b.duv_dy[..n],
+            depth: &mut b.depth[..n],
+            mask: &mut b.mask[..n],
+            texture_id: &mut b.texture_id[..n],
+            material_id: &mut b.material_id[..n],
+            normal: &mut b.normal[..n],
         }
     }
 }
