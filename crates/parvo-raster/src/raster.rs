@@ -559,18 +559,25 @@ impl<'s> Prepared<'s> {
         }
     }
 
-    /// Visibility of band `b` at pixel centres: `ids` gets, per pixel
-    /// (band-local, row-major), the index into `tris` of the nearest
-    /// triangle, NO_ID where none; `tris` gets the global triangle index of
-    /// every triangle of the band, in order.
-    pub(crate) fn raster_band(&self, b: u32, ids: &mut [u32], keys: &mut [f64], tris: &mut Vec<u32>) {
+    /// Empty the outputs of [`Prepared::raster_band`] and
+    /// [`Prepared::raster_band_at`] for band `b`; returns the band's first row,
+    /// the row length, and its first and last rows as i32 (like `RTri`'s).
+    fn start_band(&self, b: u32, ids: &mut [u32], keys: &mut [f64], tris: &mut Vec<u32>) -> (u32, usize, i32, i32) {
         let (y0, rows) = self.band(b);
         let w = self.width as usize;
         let n = rows as usize * w;
         ids[..n].fill(NO_ID);
         keys[..n].fill(f64::NEG_INFINITY);
         tris.clear();
-        let (ylo, yhi) = (y0 as i32, (y0 + rows) as i32 - 1);
+        (y0, w, y0 as i32, (y0 + rows) as i32 - 1)
+    }
+
+    /// Visibility of band `b` at pixel centres: `ids` gets, per pixel
+    /// (band-local, row-major), the index into `tris` of the nearest
+    /// triangle, NO_ID where none; `tris` gets the global triangle index of
+    /// every triangle of the band, in order.
+    pub(crate) fn raster_band(&self, b: u32, ids: &mut [u32], keys: &mut [f64], tris: &mut Vec<u32>) {
+        let (y0, w, ylo, yhi) = self.start_band(b, ids, keys, tris);
         for t in self.band_tris(b) {
             let li = tris.len() as u32;
             tris.push(t.gtri);
@@ -624,13 +631,7 @@ impl<'s> Prepared<'s> {
     /// `offs[k]` (0..256 per axis, in 1/256 pixel from the pixel's top-left
     /// corner); `ids` and `tris` as for [`Prepared::raster_band`].
     pub(crate) fn raster_band_at(&self, b: u32, offs: &[(i32, i32)], ids: &mut [u32], keys: &mut [f64], tris: &mut Vec<u32>) {
-        let (y0, rows) = self.band(b);
-        let w = self.width as usize;
-        let n = rows as usize * w;
-        ids[..n].fill(NO_ID);
-        keys[..n].fill(f64::NEG_INFINITY);
-        tris.clear();
-        let (ylo, yhi) = (y0 as i32, (y0 + rows) as i32 - 1);
+        let (y0, w, ylo, yhi) = self.start_band(b, ids, keys, tris);
         let inv = 1.0 / SUB as f64;
         for t in self.band_tris(b) {
             let li = tris.len() as u32;
