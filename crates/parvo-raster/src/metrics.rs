@@ -40,24 +40,27 @@ fn luma(e: &[f32]) -> Vec<f64> {
 
 fn blur(img: &[f64], w: usize, h: usize, k: &[f64]) -> Vec<f64> {
     let r = (k.len() / 2) as isize;
-    let mut tmp = vec![0.0; w * h];
-    tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, o) in row.iter_mut().enumerate() {
-            let mut s = 0.0;
-            for (i, &kv) in k.iter().enumerate() {
-                let xx = (x as isize + i as isize - r).clamp(0, w as isize - 1) as usize;
-                s += kv * img[y * w + xx];
-            }
-            *o = s;
-        }
-    });
+    // The i-th tap of the window around coordinate c on an axis of n texels, edges clamped.
+    let tap = |c: usize, i: isize, n: usize| (c as isize + i - r).clamp(0, n as isize - 1) as usize;
+    let tmp = blur_pass(img, w, h, k, |x, y, i| y * w + tap(x, i, w));
+    blur_pass(&tmp, w, h, k, |x, y, i| tap(y, i, h) * w + x)
+}
+
+/// One pass of the separable blur: out(x, y) = sum over i of k[i] times the
+/// texel `tap(x, y, i)` (the i-th of the window along the pass's axis).
+fn blur_pass(
+    img: &[f64],
+    w: usize,
+    h: usize,
+    k: &[f64],
+    tap: impl Fn(usize, usize, isize) -> usize + Sync,
+) -> Vec<f64> {
     let mut out = vec![0.0; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
             let mut s = 0.0;
             for (i, &kv) in k.iter().enumerate() {
-                let yy = (y as isize + i as isize - r).clamp(0, h as isize - 1) as usize;
-                s += kv * tmp[yy * w + x];
+                s += kv * img[tap(x, y, i as isize)];
             }
             *o = s;
         }
