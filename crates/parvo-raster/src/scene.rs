@@ -109,15 +109,22 @@ impl Scene {
         self.meshes.iter().map(|m| m.positions.len()).sum()
     }
 
-    /// Check every index and count: the renderer relies on this and does not
-    /// check again. At most 2^31 triangles in all.
-    pub fn validate(&self) -> Result<()> {
+    /// The first checks of both [`Scene::validate`] and
+    /// [`Scene::check_renderable`]: the triangle limit and every sampler.
+    fn check_triangles_and_samplers(&self) -> Result<()> {
         if self.triangle_count() >= 1 << 31 {
             return Err(arg(format!("{} triangles, above the limit of 2^31", self.triangle_count())));
         }
         for (ti, t) in self.textures.iter().enumerate() {
             t.sampler.validate().map_err(|e| arg(format!("texture {ti} ({}): {e}", t.name)))?;
         }
+        Ok(())
+    }
+
+    /// Check every index and count: the renderer relies on this and does not
+    /// check again. At most 2^31 triangles in all.
+    pub fn validate(&self) -> Result<()> {
+        self.check_triangles_and_samplers()?;
         for (k, m) in self.materials.iter().enumerate() {
             if let Some(t) = m.texture {
                 if t as usize >= self.textures.len() {
@@ -176,12 +183,7 @@ impl Scene {
     /// uv or normals are harmless to the renderer (such triangles are dropped,
     /// such samples read texel 0).
     pub fn check_renderable(&self) -> Result<()> {
-        if self.triangle_count() >= 1 << 31 {
-            return Err(arg(format!("{} triangles, above the limit of 2^31", self.triangle_count())));
-        }
-        for (ti, t) in self.textures.iter().enumerate() {
-            t.sampler.validate().map_err(|e| arg(format!("texture {ti} ({}): {e}", t.name)))?;
-        }
+        self.check_triangles_and_samplers()?;
         for (k, m) in self.materials.iter().enumerate() {
             if m.texture.is_some_and(|t| t as usize >= self.textures.len()) {
                 return Err(arg(format!("material {k} ({}) uses a texture the scene does not have", m.name)));
