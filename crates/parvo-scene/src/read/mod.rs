@@ -376,17 +376,10 @@ fn detect_format(path: &Path, bytes: &[u8]) -> Result<SceneFormat, SceneError> {
 // ----------------------------------------------------------------------------
 // What the readers fill in.
 
-/// A mesh as a reader produces it: local coordinates, uvs in the file's own
-/// convention (texture transform already applied).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct RawMesh {
-    pub name: String,
-    pub positions: Vec<[f32; 3]>,
-    pub normals: Option<Vec<[f32; 3]>>,
-    pub uvs: Option<Vec<[f32; 2]>>,
-    pub indices: Vec<[u32; 3]>,
-    pub material: usize,
-}
+/// A mesh as a reader produces it: the fields of [`MeshData`], but in local
+/// coordinates with uvs in the file's own convention (texture transform
+/// already applied); [`Builder::add_mesh`] makes it a [`MeshData`].
+pub(crate) type RawMesh = MeshData;
 
 /// Where a texture was named, for errors about it.
 #[derive(Debug, Clone)]
