@@ -190,6 +190,25 @@ impl<'a, 'i> X<'a, 'i> {
         SceneError::new(kind, &b.path, m).at_opt(Some(self.pos(at))).with_location(describe(n))
     }
 
+    /// `i` from attribute `attr` of `n` (at `offset` in it) as an index into a
+    /// list of `len`, or the `Invalid` error `message` there.
+    #[allow(clippy::too_many_arguments)]
+    fn checked_index(
+        &self,
+        b: &Builder,
+        n: Node,
+        attr: &str,
+        offset: u32,
+        i: i64,
+        len: usize,
+        message: impl FnOnce() -> String,
+    ) -> Result<u32, SceneError> {
+        if i < 0 || i as usize >= len {
+            return Err(self.err_attr(b, n, attr, offset as usize, SceneErrorKind::Invalid, message()));
+        }
+        Ok(i as u32)
+    }
+
     /// Follow a USE to its DEF (same element type).
     fn resolve(&self, b: &Builder, n: Node<'a, 'i>) -> Result<Node<'a, 'i>, SceneError> {
         let Some(u) = n.attribute("USE") else { return Ok(n) };
@@ -990,32 +1009,17 @@ impl<'a, 'i> X<'a, 'i> {
                 let mut short = 0;
                 for (f, face) in faces.iter().enumerate() {
                     for (k, &(c, off)) in face.iter().enumerate() {
-                        if c < 0 || c as usize >= np {
-                            return Err(self.err_attr(
-                                b,
-                                g,
-                                "coordIndex",
-                                off as usize,
-                                SceneErrorKind::Invalid,
-                                format!("coordIndex {c} is out of range: the Coordinate has {np} points"),
-                            ));
-                        }
+                        let ci = self.checked_index(b, g, "coordIndex", off, c, np, || {
+                            format!("coordIndex {c} is out of range: the Coordinate has {np} points")
+                        })?;
                         let t = if want_tc {
                             let (t, attr, off) = match &tfaces {
                                 Some(tf) => (tf[f][k].0, "texCoordIndex", tf[f][k].1),
                                 None => (c, "coordIndex", off),
                             };
-                            if t < 0 || t as usize >= tc_len {
-                                return Err(self.err_attr(
-                                    b,
-                                    g,
-                                    attr,
-                                    off as usize,
-                                    SceneErrorKind::Invalid,
-                                    format!("{attr} {t} is out of range: the TextureCoordinate has {tc_len} points"),
-                                ));
-                            }
-                            t as u32
+                            self.checked_index(b, g, attr, off, t, tc_len, || {
+                                format!("{attr} {t} is out of range: the TextureCoordinate has {tc_len} points")
+                            })?
                         } else {
                             NONE
                         };
@@ -1029,21 +1033,13 @@ impl<'a, 'i> X<'a, 'i> {
                                     None => (-1, "normalIndex", 0),
                                 },
                             };
-                            if n < 0 || n as usize >= n_len {
-                                return Err(self.err_attr(
-                                    b,
-                                    g,
-                                    attr,
-                                    off as usize,
-                                    SceneErrorKind::Invalid,
-                                    format!("normal index {n} is out of range: the Normal has {n_len} vectors"),
-                                ));
-                            }
-                            n as u32
+                            self.checked_index(b, g, attr, off, n, n_len, || {
+                                format!("normal index {n} is out of range: the Normal has {n_len} vectors")
+                            })?
                         } else {
                             NONE
                         };
-                        corners.push(Corner { c: c as u32, t, n });
+                        corners.push(Corner { c: ci, t, n });
                     }
                     if face.len() < 3 {
                         corners.truncate(corners.len() - face.len());
@@ -1071,15 +1067,10 @@ impl<'a, 'i> X<'a, 'i> {
                 b.check_room(idx.len() as u64, idx.len() as u64)
                     .map_err(|m| self.err_attr(b, g, attr, 0, SceneErrorKind::TooLarge, m))?;
                 for &(c, off) in &idx {
-                    if c != -1 && (c < 0 || c as usize >= np) {
-                        return Err(self.err_attr(
-                            b,
-                            g,
-                            attr,
-                            off as usize,
-                            SceneErrorKind::Invalid,
-                            format!("index {c} is out of range: the Coordinate has {np} points"),
-                        ));
+                    if c != -1 {
+                        self.checked_index(b, g, attr, off, c, np, || {
+                            format!("index {c} is out of range: the Coordinate has {np} points")
+                        })?;
                     }
                 }
                 let mut polys: Vec<Vec<(i64, u32)>> = Vec::new();
