@@ -111,6 +111,55 @@ fn string_at(b: &[u8], i: usize) -> (String, usize) {
     (String::from_utf8_lossy(raw).into_owned(), end)
 }
 
+/// Start of the next member or element of the object or array whose closing
+/// byte is `close`, from `i` on (past the separating commas); None at its end.
+fn next_item(b: &[u8], mut i: usize, close: u8) -> Option<usize> {
+    loop {
+        i = skip_ws(b, i);
+        if i >= b.len() || b[i] == close {
+            return None;
+        }
+        if b[i] != b',' {
+            return Some(i);
+        }
+        i += 1;
+    }
+}
+
+/// In the object starting at `pos`: where member `k`'s key and its value start.
+fn member(b: &[u8], pos: usize, k: &str) -> Option<(usize, usize)> {
+    let mut i = pos + 1;
+    while let Some(key_at) = next_item(b, i, b'}') {
+        if b[key_at] != b'"' {
+            return None;
+        }
+        let (key, after) = string_at(b, key_at);
+        i = skip_ws(b, after);
+        if i < b.len() && b[i] == b':' {
+            i += 1;
+        }
+        if key == k {
+            return Some((key_at, skip_ws(b, i)));
+        }
+        i = skip_value(b, i);
+    }
+    None
+}
+
+/// In the array starting at `pos`: where element `n` starts.
+fn element(b: &[u8], pos: usize, n: usize) -> Option<usize> {
+    let mut i = pos + 1;
+    let mut k = 0;
+    while let Some(at) = next_item(b, i, b']') {
+        if k == n {
+            return Some(at);
+        }
+        i = skip_value(b, at);
+        k += 1;
+    }
+    None
+}
+
 /// Byte offset of the value (or the deepest part of the path found) in `text`.
 pub(crate) fn find(text: &str, path: &str) -> Option<usize> {
     let b = text.as_bytes();
@@ -121,72 +170,15 @@ pub(crate) fn find(text: &str, path: &str) -> Option<usize> {
         if pos >= b.len() {
             break;
         }
-        match (seg, b[pos]) {
-            (Seg::Key(k), b'{') => {
-                let mut i = pos + 1;
-                let mut hit = None;
-                loop {
-                    i = skip_ws(b, i);
-                    if i >= b.len() || b[i] == b'}' {
-                        break;
-                    }
-                    if b[i] == b',' {
-                        i += 1;
-                        continue;
-                    }
-                    if b[i] != b'"' {
-                        break;
-                    }
-                    let key_at = i;
-                    let (key, after) = string_at(b, i);
-                    i = skip_ws(b, after);
-                    if i < b.len() && b[i] == b':' {
-                        i += 1;
-                    }
-                    if key == k {
-                        hit = Some((key_at, skip_ws(b, i)));
-                        break;
-                    }
-                    i = skip_value(b, i);
-                }
-                match hit {
-                    Some((key_at, v)) => {
-                        found = Some(key_at);
-                        pos = v;
-                    }
-                    None => break,
-                }
-            }
-            (Seg::Index(n), b'[') => {
-                let mut i = pos + 1;
-                let mut k = 0;
-                let mut hit = None;
-                loop {
-                    i = skip_ws(b, i);
-                    if i >= b.len() || b[i] == b']' {
-                        break;
-                    }
-                    if b[i] == b',' {
-                        i += 1;
-                        continue;
-                    }
-                    if k == n {
-                        hit = Some(i);
-                        break;
-                    }
-                    i = skip_value(b, i);
-                    k += 1;
-                }
-                match hit {
-                    Some(v) => {
-                        found = Some(v);
-                        pos = v;
-                    }
-                    None => break,
-                }
-            }
-            _ => break,
-        }
+        // Where the segment's key (an element: the value itself) and its value start.
+        let hit = match (seg, b[pos]) {
+            (Seg::Key(k), b'{') => member(b, pos, &k),
+            (Seg::Index(n), b'[') => element(b, pos, n).map(|v| (v, v)),
+            _ => None,
+        };
+        let Some((at, v)) = hit else { break };
+        found = Some(at);
+        pos = v;
     }
     found
 }
