@@ -424,19 +424,29 @@ fn view_range<'b>(
     Ok((&buf[view.offset() + offset..view.offset() + need], stride))
 }
 
+/// The accessor's count, or the `TooLarge` error `message(count)` at `loc`
+/// when it is above `max_count` (checked before anything is allocated).
+fn checked_count(
+    ctx: &Ctx,
+    acc: &gltf::Accessor,
+    loc: &str,
+    max_count: u64,
+    message: impl FnOnce(usize) -> String,
+) -> Result<usize, SceneError> {
+    let count = acc.count();
+    if count as u64 > max_count {
+        return Err(ctx.err(SceneErrorKind::TooLarge, loc, message(count)));
+    }
+    Ok(count)
+}
+
 /// Read an accessor as `count x comps` floats (any component type; normalised
 /// integers scaled as the spec says), sparse substitution applied.
 fn read_floats(ctx: &Ctx, acc: &gltf::Accessor, comps: usize, max_count: u64) -> Result<Vec<f32>, SceneError> {
     let loc = format!("accessors[{}]", acc.index());
     let e = |m: String| ctx.err(SceneErrorKind::Invalid, &loc, m);
-    let count = acc.count();
-    if count as u64 > max_count {
-        return Err(ctx.err(
-            SceneErrorKind::TooLarge,
-            &loc,
-            format!("count {count} is above the limit of {max_count}"),
-        ));
-    }
+    let count =
+        checked_count(ctx, acc, &loc, max_count, |count| format!("count {count} is above the limit of {max_count}"))?;
     let dims = acc.dimensions().multiplicity();
     if dims != comps {
         return Err(e(format!("has type {:?}, expected {comps} components", acc.dimensions())));
@@ -501,14 +511,8 @@ fn read_indices(ctx: &Ctx, acc: &gltf::Accessor, max_count: u64) -> Result<Vec<u
     if !matches!(t, DataType::U8 | DataType::U16 | DataType::U32) || acc.normalized() {
         return Err(e(format!("index accessor has component type {t:?}, expected an unsigned byte, short or int")));
     }
-    let count = acc.count();
-    if count as u64 > max_count {
-        return Err(ctx.err(
-            SceneErrorKind::TooLarge,
-            &loc,
-            format!("{count} indices, above the limit of {max_count}"),
-        ));
-    }
+    let count =
+        checked_count(ctx, acc, &loc, max_count, |count| format!("{count} indices, above the limit of {max_count}"))?;
     if acc.sparse().is_some() {
         // Rare for indices; read through the float path (exact below 2^24).
         let f = read_floats(ctx, acc, 1, max_count)?;
@@ -527,6 +531,28 @@ fn read_indices(ctx: &Ctx, acc: &gltf::Accessor, max_count: u64) -> Result<Vec<u
             }
         })
         .collect())
+}
+
+/// The floats (`comps` a vertex) of the primitive's optional per-vertex
+/// attribute `sem`; an error when it has other than the `n` vertices of POSITION.
+fn vertex_floats(
+    ctx: &Ctx,
+    prim: &gltf::Primitive,
+    sem: gltf::Semantic,
+    comps: usize,
+    n: usize,
+    max_count: u64,
+    ploc: &str,
+) -> Result<Option<Vec<f32>>, SceneError> {
+    let Some(a) = prim.get(&sem) else { return Ok(None) };
+    if a.count() != n {
+        return Err(ctx.err(
+            SceneErrorKind::Invalid,
+            ploc,
+            format!("{} has {} elements but POSITION has {n}", sem.to_string(), a.count()),
+        ));
+    }
+    read_floats(ctx, &a, comps, max_count).map(Some)
 }
 
 /// A primitive as a raw mesh (local space), or None when it draws no triangles.
@@ -555,43 +581,18 @@ fn read_primitive(
     let pos = read_floats(ctx, &pos_acc, 3, room)?;
     let n = pos_acc.count();
     let positions: Vec<[f32; 3]> = pos.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-    let normals = match prim.get(&gltf::Semantic::Normals) {
-        Some(a) if a.count() == n => {
-            let v = read_floats(ctx, &a, 3, room)?;
-            Some(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>())
-        }
-        Some(a) => {
-            return Err(ctx.err(
-                SceneErrorKind::Invalid,
-                &ploc,
-                format!("NORMAL has {} elements but POSITION has {n}", a.count()),
-            ));
-        }
-        None => None,
-    };
+    let normals = vertex_floats(ctx, prim, gltf::Semantic::Normals, 3, n, room, &ploc)?
+        .map(|v| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>());
     let (material, tex_coord) = material(prim, ctx, b)?;
     let uvt = b.materials[material].uv_transform;
-    let uvs = match prim.get(&gltf::Semantic::TexCoords(tex_coord)) {
-        Some(a) if a.count() == n => {
-            let v = read_floats(ctx, &a, 2, room)?;
-            Some(
-                v.chunks_exact(2)
-                    .map(|c| match &uvt {
-                        Some(m) => apply_uv_transform(m, [c[0], c[1]]),
-                        None => [c[0], c[1]],
-                    })
-                    .collect::<Vec<_>>(),
-            )
-        }
-        Some(a) => {
-            return Err(ctx.err(
-                SceneErrorKind::Invalid,
-                &ploc,
-                format!("TEXCOORD_{tex_coord} has {} elements but POSITION has {n}", a.count()),
-            ));
-        }
-        None => None,
-    };
+    let uvs = vertex_floats(ctx, prim, gltf::Semantic::TexCoords(tex_coord), 2, n, room, &ploc)?.map(|v| {
+        v.chunks_exact(2)
+            .map(|c| match &uvt {
+                Some(m) => apply_uv_transform(m, [c[0], c[1]]),
+                None => [c[0], c[1]],
+            })
+            .collect::<Vec<_>>()
+    });
     let idx: Vec<u32> = match prim.indices() {
         Some(a) => {
             let v = read_indices(ctx, &a, b.opts.max_triangles.saturating_mul(3).saturating_add(2))?;
