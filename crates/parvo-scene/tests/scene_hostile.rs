@@ -196,6 +196,11 @@ fn tri_gltf(positions: &[f32], indices: &[u16], tweak: impl Fn(&str) -> String) 
 
 const TRI: [f32; 9] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
 
+/// The error of loading [`TRI`] as a glTF edited by `tweak`, written as `name` in `dir`.
+fn tri_fails(dir: &Path, name: &str, tweak: impl Fn(&str) -> String) -> SceneError {
+    fails(&write(dir, name, tri_gltf(&TRI, &[0, 1, 2], tweak)))
+}
+
 #[test]
 fn gltf_good_triangle_loads() {
     let d = tempfile::tempdir().unwrap();
@@ -221,38 +226,24 @@ fn gltf_errors_name_the_accessor_and_its_line() {
     check_err(&e, SceneErrorKind::Invalid, "nan.gltf", Some(7));
     assert!(e.to_string().contains("not finite"), "{e}");
     // A count larger than the data (huge declared size): refused, nothing allocated.
-    let p = write(
-        d.path(),
-        "count.gltf",
-        tri_gltf(&TRI, &[0, 1, 2], |s| s.replacen("\"count\": 3", "\"count\": 3000000000", 1)),
-    );
-    let e = fails(&p);
+    let e = tri_fails(d.path(), "count.gltf", |s| s.replacen("\"count\": 3", "\"count\": 3000000000", 1));
     assert!(matches!(e.kind, SceneErrorKind::TooLarge | SceneErrorKind::Invalid), "{e}");
     assert_eq!(e.line, Some(7), "{e}");
-    let p =
-        write(d.path(), "count2.gltf", tri_gltf(&TRI, &[0, 1, 2], |s| s.replacen("\"count\": 3", "\"count\": 300", 1)));
-    let e = fails(&p);
+    let e = tri_fails(d.path(), "count2.gltf", |s| s.replacen("\"count\": 3", "\"count\": 300", 1));
     check_err(&e, SceneErrorKind::Invalid, "count2.gltf", Some(7));
     assert!(e.to_string().contains("bufferView 0"), "{e}");
     // A buffer declaring more bytes than it has.
-    let p = write(
-        d.path(),
-        "buf.gltf",
-        tri_gltf(&TRI, &[0, 1, 2], |s| {
-            s.replace("\"byteLength\": 44, \"uri\"", "\"byteLength\": 1000000000000, \"uri\"")
-        }),
-    );
-    let e = fails(&p);
+    let e = tri_fails(d.path(), "buf.gltf", |s| {
+        s.replace("\"byteLength\": 44, \"uri\"", "\"byteLength\": 1000000000000, \"uri\"")
+    });
     check_err(&e, SceneErrorKind::Invalid, "buf.gltf", Some(14));
     assert!(e.to_string().contains("truncated"), "{e}");
     // POSITION of the wrong type.
-    let p = write(d.path(), "type.gltf", tri_gltf(&TRI, &[0, 1, 2], |s| s.replacen("\"VEC3\"", "\"VEC2\"", 1)));
-    let e = fails(&p);
+    let e = tri_fails(d.path(), "type.gltf", |s| s.replacen("\"VEC3\"", "\"VEC2\"", 1));
     assert_eq!(e.kind, SceneErrorKind::Invalid, "{e}");
     assert!(e.line.is_some(), "{e}");
     // A reference to an accessor that does not exist: the crate's validation, with a line.
-    let p = write(d.path(), "ref.gltf", tri_gltf(&TRI, &[0, 1, 2], |s| s.replace("\"indices\": 1", "\"indices\": 9")));
-    let e = fails(&p);
+    let e = tri_fails(d.path(), "ref.gltf", |s| s.replace("\"indices\": 1", "\"indices\": 9"));
     check_err(&e, SceneErrorKind::Invalid, "ref.gltf", Some(5));
     // Truncated JSON: a syntax error with its line.
     let full = tri_gltf(&TRI, &[0, 1, 2], |s| s.to_string());
@@ -261,14 +252,9 @@ fn gltf_errors_name_the_accessor_and_its_line() {
     assert_eq!(e.kind, SceneErrorKind::Syntax, "{e}");
     assert!(e.line.is_some() && e.to_string().contains("cut.gltf"), "{e}");
     // A node cycle.
-    let p = write(
-        d.path(),
-        "cyc.gltf",
-        tri_gltf(&TRI, &[0, 1, 2], |s| {
-            s.replace("[{\"mesh\": 0}]", "[{\"mesh\": 0, \"children\": [1]}, {\"children\": [0]}]")
-        }),
-    );
-    let e = fails(&p);
+    let e = tri_fails(d.path(), "cyc.gltf", |s| {
+        s.replace("[{\"mesh\": 0}]", "[{\"mesh\": 0, \"children\": [1]}, {\"children\": [0]}]")
+    });
     assert!(e.to_string().contains("cycle") || e.kind == SceneErrorKind::Invalid, "{e}");
 }
 
