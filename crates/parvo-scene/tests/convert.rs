@@ -3,17 +3,15 @@
 //! beside the checkout; the test returns early with a message without it).
 
 use parvo_raster::{rasterize, Camera, Projection, RasterOptions};
-use parvo_scene::{load, SceneOptions, NEAR_FRACTION};
-use std::path::PathBuf;
+use parvo_scene::{load, LoadedScene, SceneOptions, NEAR_FRACTION};
 
-fn asset(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/assets").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent (the shared assets live beside the checkout)", p.display());
-        None
-    }
+mod common;
+use common::asset;
+
+/// Sponza without decoding its textures: these tests look at geometry and cameras only.
+fn sponza() -> Option<LoadedScene> {
+    let obj = asset("sponza/sponza.obj")?;
+    Some(load(&obj, &SceneOptions { decode_textures: false, ..Default::default() }).unwrap())
 }
 
 /// Fraction of covered pixels and the nearest eye depth of a view.
@@ -31,8 +29,7 @@ fn coverage(scene: &parvo_raster::Scene, cam: &Camera, w: u32, h: u32) -> (f64, 
 /// than it.
 #[test]
 fn a_moved_eye_gets_a_near_plane_that_fits_the_scene() {
-    let Some(obj) = asset("sponza/sponza.obj") else { return };
-    let s = load(&obj, &SceneOptions { decode_textures: false, ..Default::default() }).unwrap();
+    let Some(s) = sponza() else { return };
     let (w, h) = (160, 90);
     let framing = s.camera_for(w, h);
     let moved = Camera { eye: [-12.5, 1.2, 0.0], target: [10.0, 0.0, 0.0], ..framing };
@@ -56,8 +53,7 @@ fn a_moved_eye_gets_a_near_plane_that_fits_the_scene() {
 /// since the sphere holds every corner; the picture is the same, every pixel.
 #[test]
 fn from_outside_the_fitted_near_plane_clips_nothing() {
-    let Some(obj) = asset("sponza/sponza.obj") else { return };
-    let s = load(&obj, &SceneOptions { decode_textures: false, ..Default::default() }).unwrap();
+    let Some(s) = sponza() else { return };
     let (w, h) = (120, 68);
     let framing = s.camera_for(w, h);
     let fitted = s.with_fitted_near(framing);
@@ -73,8 +69,7 @@ fn from_outside_the_fitted_near_plane_clips_nothing() {
 /// view aside, a landscape viewport of any aspect gives the same camera.
 #[test]
 fn the_scene_camera_is_made_for_the_given_viewport() {
-    let Some(obj) = asset("sponza/sponza.obj") else { return };
-    let mut s = load(&obj, &SceneOptions { decode_textures: false, ..Default::default() }).unwrap();
+    let Some(mut s) = sponza() else { return };
     assert_eq!(s.scene.camera, s.camera_for(parvo_scene::DEFAULT_VIEWPORT.0, parvo_scene::DEFAULT_VIEWPORT.1));
     s.set_viewport(1280, 720);
     assert_eq!(s.scene.camera, s.camera_for(1280, 720));

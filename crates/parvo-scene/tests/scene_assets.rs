@@ -7,23 +7,8 @@ use parvo_scene::{load_scene, CameraProjection, FovAxis, SceneData, SceneFormat,
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-fn asset(rel: &str) -> Option<PathBuf> {
-    // crates/parvo-scene -> repository root -> ../shared/assets
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let p = root.join("../shared/assets").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        // Written to the stream itself, so that the test harness does not swallow it.
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "skipped: {} is absent (the shared assets live beside the repository in CI only)",
-            p.display()
-        );
-        None
-    }
-}
+mod common;
+use common::asset;
 
 fn load(rel: &str) -> Option<SceneData> {
     let p = asset(rel)?;

@@ -10,6 +10,26 @@ pub const GREEN: [u8; 3] = [0, 255, 0];
 pub const BLUE: [u8; 3] = [0, 0, 255];
 pub const WHITE: [u8; 3] = [255, 255, 255];
 
+/// `rel` in the shared assets (`../shared/assets` beside the repository), or
+/// None, saying so, when they are absent: tests then return early and pass.
+pub fn asset(rel: &str) -> Option<PathBuf> {
+    // crates/parvo-scene -> repository root -> ../shared/assets
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let p = root.join("../shared/assets").join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        // Written to the stream itself, so that the test harness does not swallow it.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: {} is absent (the shared assets live beside the repository in CI only)",
+            p.display()
+        );
+        None
+    }
+}
+
 pub fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }
