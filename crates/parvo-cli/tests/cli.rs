@@ -4,7 +4,7 @@ use parvo_io::{load_image, write_png_atomic, ImageData, LoadOptions};
 use std::path::Path;
 
 mod common;
-use common::{parvo, stdout, stderr};
+use common::{parvo, parvo_ok, stdout, stderr};
 
 fn u8_data(p: &Path) -> (u32, u32, u32, Vec<u8>) {
     let img = load_image(p, LoadOptions::default()).unwrap();
@@ -34,8 +34,7 @@ fn version() {
 fn info_lists_levels() {
     let d = tempfile::tempdir().unwrap();
     write_rgb(&d.path().join("a.png"), 20, 8);
-    let o = parvo(&["info", "a.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["info", "a.png"], d.path());
     let s = stdout(&o);
     for want in ["20x8", "3 (RGB)", "u8", "srgb:     true", "levels:   5", "level  1: 10x4", "level  4: 1x1"] {
         assert!(s.contains(want), "missing {want:?} in\n{s}");
@@ -48,8 +47,7 @@ fn info_lists_levels() {
 fn mips_writes_every_level_with_its_size() {
     let d = tempfile::tempdir().unwrap();
     let level0 = write_rgb(&d.path().join("t.png"), 12, 5);
-    let o = parvo(&["mips", "t.png", "--out", "m"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["mips", "t.png", "--out", "m"], d.path());
     let sizes = [(12, 5), (6, 2), (3, 1), (1, 1)];
     let mut names: Vec<String> =
         std::fs::read_dir(d.path().join("m")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
@@ -68,11 +66,9 @@ fn mips_of_an_srgb_texture_average_in_linear_light() {
     let d = tempfile::tempdir().unwrap();
     // 2x1 grey: black and white. Linear mean 0.5 encodes to sRGB 188, not 128.
     write_png_atomic(&d.path().join("g.png"), 2, 1, 1, &[0, 255]).unwrap();
-    let o = parvo(&["mips", "g.png", "--out", "m"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["mips", "g.png", "--out", "m"], d.path());
     assert_eq!(u8_data(&d.path().join("m/level_01.png")).3, vec![188]);
-    let o = parvo(&["mips", "g.png", "--out", "lin", "--no-srgb"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["mips", "g.png", "--out", "lin", "--no-srgb"], d.path());
     assert_eq!(u8_data(&d.path().join("lin/level_01.png")).3, vec![128]);
 }
 
@@ -81,8 +77,7 @@ fn williams_layout_holds_the_channels() {
     let d = tempfile::tempdir().unwrap();
     let n = 8u32;
     let level0 = write_rgb(&d.path().join("t.png"), n, n);
-    let o = parvo(&["mips", "t.png", "--out", "m", "--williams", "w/williams.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["mips", "t.png", "--out", "m", "--williams", "w/williams.png"], d.path());
     let (w, h, c, img) = u8_data(&d.path().join("w/williams.png"));
     assert_eq!((w, h, c), (2 * n, 2 * n, 3));
     let side = 2 * n as usize;
@@ -123,11 +118,10 @@ fn williams_refuses_non_power_of_two_before_writing() {
 #[test]
 fn render_with_three_filters_writes_four_files() {
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(
+    let o = parvo_ok(
         &["render", "plane", "--filter", "nearest,bilinear,trilinear", "--size", "64x48", "--out", "r/p.png"],
         d.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let mut names: Vec<String> =
         std::fs::read_dir(d.path().join("r")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     names.sort();
@@ -150,8 +144,7 @@ fn render_with_three_filters_writes_four_files() {
 #[test]
 fn render_one_filter_writes_the_file_and_the_sky_is_sky() {
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(&["render", "plane", "--size", "32x24", "--out", "one.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["render", "plane", "--size", "32x24", "--out", "one.png"], d.path());
     assert!(stdout(&o).contains("trilinear"));
     let (w, h, _, img) = u8_data(&d.path().join("one.png"));
     assert_eq!((w, h), (32, 24));

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 mod common;
-use common::{parvo, stdout, stderr, rgb8};
+use common::{parvo, parvo_ok, stdout, stderr, rgb8};
 
 fn names(dir: &Path) -> Vec<String> {
     let mut n: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
@@ -38,8 +38,7 @@ fn every_scene_and_mode_renders() {
 #[test]
 fn levels_of_the_plane_show_the_level_palette() {
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(&["render", "plane", "--mode", "levels", "--size", "160x120", "--no-legend", "--out", "l.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["render", "plane", "--mode", "levels", "--size", "160x120", "--no-legend", "--out", "l.png"], d.path());
     let (_, _, img) = rgb8(&d.path().join("l.png"));
     let colours: std::collections::BTreeSet<[u8; 3]> = img.chunks(3).map(|p| [p[0], p[1], p[2]]).collect();
     // Sky grey plus many level colours, and nothing else (flat bands).
@@ -57,17 +56,15 @@ fn levels_of_the_plane_show_the_level_palette() {
 fn camera_tessellation_and_derivative_options() {
     let d = tempfile::tempdir().unwrap();
     // Looking straight down at the plane from 2 units: one flat level, no sky.
-    let o = parvo(
+    let o = parvo_ok(
         &["render", "plane", "--size", "40x30", "--camera", "eye=0,2,0 target=0,0,0 up=0,0,-1", "--camera", "fov=50", "--mode", "levels", "--no-legend", "--derivatives", "analytic", "--out", "a.png"],
         d.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("eye=0,2,0") && stdout(&o).contains("fov=50"), "{}", stdout(&o));
     let (_, _, img) = rgb8(&d.path().join("a.png"));
     assert!(img.chunks(3).all(|p| p == &img[..3]), "one level everywhere");
     // An orthographic camera.
-    let o = parvo(&["render", "sphere", "--size", "32x32", "--camera", "ortho=4", "--out", "o.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["render", "sphere", "--size", "32x32", "--camera", "ortho=4", "--out", "o.png"], d.path());
     for (args, needle) in [
         (&["render", "plane", "--camera", "zoom=3"][..], "zoom"),
         (&["render", "plane", "--camera", "eye=1,2"][..], "eye"),
@@ -95,8 +92,7 @@ fn camera_tessellation_and_derivative_options() {
 #[test]
 fn supersampled_render_reports_its_speed() {
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(&["render", "cylinder", "--size", "64x48", "--tessellation", "64x16", "--spp", "16", "--filter", "bilinear", "--out", "ss.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["render", "cylinder", "--size", "64x48", "--tessellation", "64x16", "--spp", "16", "--filter", "bilinear", "--out", "ss.png"], d.path());
     let s = stdout(&o);
     assert!(s.contains("spp 16") && s.contains("M samples/s"), "{s}");
     // Level 0 bilinear for every subsample: 4 reads each.
@@ -106,11 +102,10 @@ fn supersampled_render_reports_its_speed() {
 #[test]
 fn compare_writes_the_page_images_and_metrics() {
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(
+    parvo_ok(
         &["compare", "plane", "--filters", "nearest,trilinear,aniso", "--reference-spp", "16", "--size", "80x60", "--repeats", "1", "--out", "cmp"],
         d.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let dir = d.path().join("cmp");
     assert_eq!(
         names(&dir),
@@ -140,21 +135,18 @@ fn compare_writes_the_page_images_and_metrics() {
 #[test]
 fn surface_table_of_the_half_cylinder() {
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(&["surface", "--grid", "4x2"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["surface", "--grid", "4x2"], d.path());
     let s = stdout(&o);
     // 8 patches of area pi/2 each, 4 pi in all; the parallelogram is exact on a cylinder.
     assert!(s.contains("1.5707963") && s.contains("total: parallelograms 12.566370614"), "{s}");
-    let o = parvo(&["surface", "sphere", "--grid", "4x4", "--format", "csv"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["surface", "sphere", "--grid", "4x4", "--format", "csv"], d.path());
     let csv = stdout(&o);
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 17);
     assert!(lines[0].starts_with("i,j,u,v,du,dv"));
     let total: f64 = lines[1..].iter().map(|l| l.split(',').nth(20).unwrap().parse::<f64>().unwrap()).sum();
     assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-9, "{total}");
-    let o = parvo(&["surface", "torus", "--radius", "3", "--minor", "1", "--u", "0,pi", "--format", "json"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["surface", "torus", "--radius", "3", "--minor", "1", "--u", "0,pi", "--format", "json"], d.path());
     assert!(stdout(&o).contains("\"total_area_exact\": "));
     let o = parvo(&["surface", "sphere", "--radius", "-1"], d.path());
     assert_eq!(o.status.code(), Some(2));

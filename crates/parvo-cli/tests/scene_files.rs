@@ -14,7 +14,7 @@ use parvo_raster::Projection;
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::{parvo, stdout, stderr, rgb8};
+use common::{parvo, parvo_ok, stdout, stderr, rgb8};
 
 fn assets(rel: &str) -> Option<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -167,8 +167,7 @@ fn sponza_from_inside_is_not_clipped_by_the_framing_near_plane() {
     let framing_near = s.camera_for(160, 90).near;
     let d = tempfile::tempdir().unwrap();
     let view = "eye=-12.5,1.2,0 target=10,0,0";
-    let o = parvo(&["render", obj.to_str().unwrap(), "--size", "160x90", "--camera", view, "--mode", "texture,levels", "--out", "s.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["render", obj.to_str().unwrap(), "--size", "160x90", "--camera", view, "--mode", "texture,levels", "--out", "s.png"], d.path());
     let near_of = |out: &str| -> f64 {
         let line = out.lines().find(|l| l.starts_with("camera:")).unwrap_or_else(|| panic!("{out}"));
         line.rsplit("near=").next().unwrap().trim().parse().unwrap()
@@ -185,8 +184,7 @@ fn sponza_from_inside_is_not_clipped_by_the_framing_near_plane() {
     let covered = img.chunks_exact(3).filter(|p| !is_bg(p)).count() as f64 / (w * h) as f64;
     assert!(covered > 0.95, "{:.1} % of the frame covered (background {bg:?})", covered * 100.0);
     // An explicit near plane is kept as given.
-    let o = parvo(&["render", obj.to_str().unwrap(), "--size", "160x90", "--camera", &format!("{view} near=2.5"), "--out", "n.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    let o = parvo_ok(&["render", obj.to_str().unwrap(), "--size", "160x90", "--camera", &format!("{view} near=2.5"), "--out", "n.png"], d.path());
     assert_eq!(near_of(&stdout(&o)), 2.5);
 }
 
@@ -241,7 +239,7 @@ fn texture_coordinate_test_is_upright_on_screen() {
     let ImageData::U8(texels) = &tex.data else { panic!("8-bit") };
     let (tw, th, tc) = (tex.width as usize, tex.height as usize, tex.channels as usize);
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(
+    parvo_ok(
         &[
             "render",
             gltf.to_str().unwrap(),
@@ -256,7 +254,6 @@ fn texture_coordinate_test_is_upright_on_screen() {
         ],
         d.path(),
     );
-    assert!(o.status.success(), "{}", stderr(&o));
     let (w, h, img) = rgb8(&d.path().join("tct.png"));
     assert_eq!((w, h), (260, 260));
     // (name, world x0, world y1 (top), uv origin of the quad's top-left corner, linear factor)
@@ -395,16 +392,14 @@ fn x3d_quadrants_are_upright_pixel_texture_and_png() {
         assert!(((fov_y_deg.to_radians() / 2.0).tan() - 2.0 * 0.25f64.tan()).abs() < 1e-5, "{fov_y_deg}");
         for filter in ["nearest", "trilinear"] {
             let out = format!("{name}-{filter}.png");
-            let o = parvo(&["render", p.to_str().unwrap(), "--size", "200x200", "--filter", filter, "--out", &out], d.path());
-            assert!(o.status.success(), "{}", stderr(&o));
+            let o = parvo_ok(&["render", p.to_str().unwrap(), "--size", "200x200", "--filter", filter, "--out", &out], d.path());
             assert!(stdout(&o).contains("eye=0.5,0.5,6"), "the Viewpoint is the camera: {}", stdout(&o));
             let (w, h, img) = rgb8(&d.path().join(&out));
             // Nearest: the texel itself; trilinear: within a pixel of the texel centre, a few codes.
             check_quadrants(&img, w, h, if filter == "nearest" { 0 } else { 6 }, &format!("{name} {filter}"));
         }
         // --camera overrides the file's camera: from behind (solid quad, culled), nothing drawn.
-        let o = parvo(&["render", p.to_str().unwrap(), "--size", "64x64", "--camera", "eye=0.5,0.5,-3 target=0.5,0.5,0", "--out", "back.png"], d.path());
-        assert!(o.status.success(), "{}", stderr(&o));
+        parvo_ok(&["render", p.to_str().unwrap(), "--size", "64x64", "--camera", "eye=0.5,0.5,-3 target=0.5,0.5,0", "--out", "back.png"], d.path());
         let (_, _, img) = rgb8(&d.path().join("back.png"));
         assert!(img.iter().all(|&v| v < 60), "a solid quad seen from behind is culled");
     }
@@ -414,13 +409,11 @@ fn x3d_quadrants_are_upright_pixel_texture_and_png() {
 fn compare_and_render_modes_on_a_scene_file() {
     let Some(box_) = assets("gltf/2.0/BoxTextured/glTF/BoxTextured.gltf") else { return };
     let d = tempfile::tempdir().unwrap();
-    let o = parvo(&["compare", box_.to_str().unwrap(), "--size", "64x48", "--filters", "nearest,trilinear", "--reference-spp", "4", "--repeats", "1", "--out", "cmp"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["compare", box_.to_str().unwrap(), "--size", "64x48", "--filters", "nearest,trilinear", "--reference-spp", "4", "--repeats", "1", "--out", "cmp"], d.path());
     let m = std::fs::read_to_string(d.path().join("cmp/metrics.json")).unwrap();
     assert!(m.contains("\"triangles\": 12") && m.contains("\"texture_count\": 1"), "{m}");
     assert!(d.path().join("cmp/index.html").exists());
-    let o = parvo(&["render", box_.to_str().unwrap(), "--size", "64x48", "--mode", "texture,uv,levels,lod", "--out", "m.png"], d.path());
-    assert!(o.status.success(), "{}", stderr(&o));
+    parvo_ok(&["render", box_.to_str().unwrap(), "--size", "64x48", "--mode", "texture,uv,levels,lod", "--out", "m.png"], d.path());
     for f in ["m.png", "m_texture.png", "m_uv.png", "m_levels.png", "m_lod.png"] {
         assert!(d.path().join(f).exists(), "{f}");
     }

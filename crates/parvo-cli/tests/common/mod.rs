@@ -26,3 +26,11 @@ pub fn rgb8(p: &Path) -> (u32, u32, Vec<u8>) {
         other => panic!("{} is {}", p.display(), other.dtype()),
     }
 }
+
+/// Run `parvo` and check that it succeeded (showing its stderr where not).
+#[track_caller]
+pub fn parvo_ok(args: &[&str], dir: &Path) -> Output {
+    let o = parvo(args, dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    o
+}
