@@ -385,6 +385,19 @@ pub fn write_png16_atomic(path: &Path, width: u32, height: u32, channels: u32, d
 mod tests {
     use super::*;
 
+    /// A file `name` in a new temporary folder (kept while the folder lives).
+    fn temp_path(name: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(name);
+        (dir, p)
+    }
+
+    /// Write `bytes` to `p` and load them, expecting an error.
+    fn write_and_load_err(p: &Path, bytes: &[u8]) -> IoError {
+        std::fs::write(p, bytes).unwrap();
+        load_image(p, LoadOptions::default()).unwrap_err()
+    }
+
     fn crc32(bytes: &[u8]) -> u32 {
         let mut c = 0xFFFF_FFFFu32;
         for &b in bytes {
@@ -445,8 +458,7 @@ mod tests {
 
     #[test]
     fn png16_loads_as_u16_and_linear() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("deep.png");
+        let (_dir, p) = temp_path("deep.png");
         let data: Vec<u16> = vec![0, 1, 256, 65535, 12345, 54321];
         write_png16_atomic(&p, 3, 2, 1, &data).unwrap();
         let img = load_image(&p, LoadOptions::default()).unwrap();
@@ -463,8 +475,7 @@ mod tests {
 
     #[test]
     fn load_texture_applies_srgb_rule_and_override() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("c.png");
+        let (_dir, p) = temp_path("c.png");
         // 4x4 RGB, every texel (188, 0, 255).
         let data: Vec<u8> = (0..16).flat_map(|_| [188u8, 0, 255]).collect();
         write_png_atomic(&p, 4, 4, 3, &data).unwrap();
@@ -486,8 +497,7 @@ mod tests {
         let bytes = std::fs::read(&good).unwrap();
         for cut in [bytes.len() / 2, 40, 20, 9] {
             let p = dir.path().join(format!("cut{cut}.png"));
-            std::fs::write(&p, &bytes[..cut]).unwrap();
-            let e = load_image(&p, LoadOptions::default()).unwrap_err();
+            let e = write_and_load_err(&p, &bytes[..cut]);
             assert!(matches!(e, IoError::Decode { .. }), "cut {cut}: {e:?}");
             assert!(e.to_string().contains(&format!("cut{cut}.png")), "{e}");
         }
@@ -495,8 +505,7 @@ mod tests {
 
     #[test]
     fn random_bytes_are_a_decode_error() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("noise.png");
+        let (_dir, p) = temp_path("noise.png");
         let mut x = 0x1234_5678u32;
         let bytes: Vec<u8> = (0..5000)
             .map(|_| {
@@ -506,22 +515,19 @@ mod tests {
                 x as u8
             })
             .collect();
-        std::fs::write(&p, &bytes).unwrap();
-        let e = load_image(&p, LoadOptions::default()).unwrap_err();
+        let e = write_and_load_err(&p, &bytes);
         assert!(matches!(e, IoError::Decode { .. }), "{e:?}");
         assert!(e.to_string().contains("noise.png"), "{e}");
         // Random bytes after a valid PNG signature: still an error, not a panic.
         let mut sig = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
         sig.extend_from_slice(&bytes);
-        std::fs::write(&p, &sig).unwrap();
-        let e = load_image(&p, LoadOptions::default()).unwrap_err();
+        let e = write_and_load_err(&p, &sig);
         assert!(matches!(e, IoError::Decode { .. }), "{e:?}");
     }
 
     #[test]
     fn missing_file_and_directory_are_errors() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("nope.png");
+        let (dir, p) = temp_path("nope.png");
         let e = load_image(&p, LoadOptions::default()).unwrap_err();
         assert!(matches!(e, IoError::NotFound { .. }), "{e:?}");
         assert!(e.to_string().contains("nope.png") && e.to_string().contains("not found"), "{e}");
@@ -532,8 +538,7 @@ mod tests {
 
     #[test]
     fn huge_declared_size_is_refused_before_decoding() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("huge.png");
+        let (_dir, p) = temp_path("huge.png");
         std::fs::write(&p, png_declaring(100_000, 100_000)).unwrap();
         let t0 = std::time::Instant::now();
         let e = load_image(&p, LoadOptions::default()).unwrap_err();
@@ -542,19 +547,16 @@ mod tests {
         let msg = e.to_string();
         assert!(msg.contains("huge.png") && msg.contains("100000x100000"), "{msg}");
         // Below the side limit but above the texel limit (20000^2 > 2^28).
-        std::fs::write(&p, png_declaring(20_000, 20_000)).unwrap();
-        let e = load_image(&p, LoadOptions::default()).unwrap_err();
+        let e = write_and_load_err(&p, &png_declaring(20_000, 20_000));
         assert!(matches!(e, IoError::TooLarge { .. }), "{e:?}");
         // One side above the texel limit on its own: refused by the decoder's limits.
-        std::fs::write(&p, png_declaring(1 << 29, 1)).unwrap();
-        let e = load_image(&p, LoadOptions::default()).unwrap_err();
+        let e = write_and_load_err(&p, &png_declaring(1 << 29, 1));
         assert!(matches!(e, IoError::TooLarge { .. }), "{e:?}");
     }
 
     #[test]
     fn texel_limit_is_configurable() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("small.png");
+        let (_dir, p) = temp_path("small.png");
         write_png_atomic(&p, 40, 30, 1, &[9; 1200]).unwrap();
         let opts = LoadOptions { max_texels: 1199, ..Default::default() };
         assert!(matches!(load_image(&p, opts), Err(IoError::TooLarge { .. })));
@@ -569,8 +571,7 @@ mod tests {
 
     #[test]
     fn bad_write_shapes_are_errors_and_leave_no_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("bad.png");
+        let (dir, p) = temp_path("bad.png");
         let e = write_png_atomic(&p, 2, 2, 3, &[0; 11]).unwrap_err();
         assert!(matches!(e, IoError::Encode { .. }) && e.to_string().contains("bad.png"), "{e}");
         assert!(write_png_atomic(&p, 2, 2, 5, &[0; 20]).is_err());
@@ -581,8 +582,7 @@ mod tests {
 
     #[test]
     fn bytes_are_written_whole_and_replace_the_target() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("a/b/report.json");
+        let (dir, p) = temp_path("a/b/report.json");
         write_bytes_atomic(&p, b"{\"first\": 1}").unwrap();
         write_bytes_atomic(&p, b"{}").unwrap();
         assert_eq!(std::fs::read(&p).unwrap(), b"{}");
@@ -596,8 +596,7 @@ mod tests {
 
     #[test]
     fn rewrite_replaces_whole_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("x.png");
+        let (_dir, p) = temp_path("x.png");
         write_png_atomic(&p, 2, 1, 1, &[1, 2]).unwrap();
         write_png_atomic(&p, 1, 3, 1, &[4, 5, 6]).unwrap();
         let img = load_image(&p, LoadOptions::default()).unwrap();
@@ -607,8 +606,7 @@ mod tests {
 
     #[test]
     fn other_formats_decode() {
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("img.bmp");
+        let (dir, p) = temp_path("img.bmp");
         let rgb = image::RgbImage::from_fn(3, 2, |x, y| image::Rgb([x as u8 * 10, y as u8 * 20, 7]));
         rgb.save(&p).unwrap();
         let img = load_image(&p, LoadOptions::default()).unwrap();
