@@ -10,7 +10,8 @@ calls, each build in its own process (so the extension modules never share
 one), rounds interleaved old, new, old, new... on the same machine in one run.
 Each process times every row --runs times after a warm-up call and reports
 the median; the table gives, per row, the median over rounds of each build
-and new / old.
+and new / old. Passing the same interpreter twice (an A/A run) measures the
+noise floor the A/B ratios are read against.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def worker(runs: int) -> None:
     # The same four core rows timed inside Rust (parvo._bench_native: no Python in
     # the loop), to tell the kernels from the binding.
     for filt in ("nearest", "bilinear", "trilinear", "aniso"):
-        rows[f"native: plane {filt}"] = (
+        rows[f"native: plane {filt} (5 calls)"] = (
             lambda filt=filt: parvo._bench_native(tex, uvf, dxf, dyf, filter=filt, repeats=5))
     out = {}
     for name, f in rows.items():
