@@ -7,7 +7,7 @@ BUILD_STAMP := $(VENV)/.build-stamp
 RUST_SRC := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 PY_SRC   := $(shell find python -name '*.py' -o -name '*.pyi') pyproject.toml
 
-.PHONY: demo test test-rust test-python dev bench bench-deps clean
+.PHONY: demo test test-rust test-python dev bench bench-deps clean fuzz fuzz-smoke fuzz-python
 
 $(STAMP): requirements-dev.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -46,6 +46,20 @@ bench-deps: $(STAMP)
 bench: $(BUILD_STAMP) bench-deps
 	$(PY) bench/core.py
 	$(PY) bench/quality.py
+
+# Coverage-guided fuzzing (docs/fuzzing.md): nightly Rust + cargo-fuzz, and atheris for the Python API.
+FUZZ_SECONDS ?= 300
+FUZZ_PY_RUNS ?= 200000
+fuzz: fuzz-python
+	bash fuzz/run.sh --seconds $(FUZZ_SECONDS)
+
+# What CI runs: every target for a short while, so that a regression fails the build.
+fuzz-smoke: $(BUILD_STAMP)
+	bash fuzz/run.sh --seconds 20
+	$(PY) tests/fuzz/fuzz_api.py -runs=20000 -rss_limit_mb=2048 -timeout=10
+
+fuzz-python: $(BUILD_STAMP)
+	$(PY) tests/fuzz/fuzz_api.py -runs=$(FUZZ_PY_RUNS) -rss_limit_mb=2048 -timeout=10
 
 clean:
 	rm -rf $(VENV) target out

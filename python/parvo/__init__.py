@@ -71,6 +71,25 @@ def release_storage() -> int:
     return int(_parvo.release_storage())
 
 
+def set_storage_pool_limit(nbytes: int) -> int:
+    """Set the most bytes of dropped textures' storage the pool keeps (see
+    :func:`release_storage`; default 1 GiB, 0 keeps none), freeing what is
+    over it now. Returns the previous limit.
+
+    Raises
+    ------
+    TypeError
+        ``nbytes`` not an integer.
+    parvo.InvalidArgumentError
+        ``nbytes`` negative.
+    """
+    if isinstance(nbytes, (bool, np.bool_)) or not isinstance(nbytes, (int, np.integer)):
+        raise TypeError(f"nbytes: expected an integer number of bytes, got {type(nbytes).__name__}")
+    if nbytes < 0:
+        raise InvalidArgumentError(f"nbytes: {nbytes} is negative; accepted 0 and above")
+    return int(_parvo.set_storage_pool_limit(min(int(nbytes), (1 << 63) - 1)))
+
+
 def _bench_native(texture: Texture, uv: npt.ArrayLike, duv_dx: Optional[npt.ArrayLike] = None,
                   duv_dy: Optional[npt.ArrayLike] = None, filter: str = "trilinear", repeats: int = 1) -> float:
     """Median seconds per call of the Rust batch sampler on these arrays, timed
@@ -85,7 +104,8 @@ def _bench_native(texture: Texture, uv: npt.ArrayLike, duv_dx: Optional[npt.Arra
     return float(_parvo._bench_native(texture._core, u, dx, dy, sampler, int(repeats)))
 
 
-__all__ = ["Texture", "FILTERS", "WRAPS", "MIP_FILTERS", "procedural_texture", "release_storage", "scenes",
+__all__ = ["Texture", "FILTERS", "WRAPS", "MIP_FILTERS", "procedural_texture", "release_storage",
+           "set_storage_pool_limit", "scenes",
            "__version__"]
 __all__ += ["Camera", "GBuffer", "Scene", "Surface", "rasterize", "render", "to_srgb8", "default_texture",
             "RENDER_MODES", "DERIVATIVES", "CULL_MODES", "SCENES"]

@@ -61,3 +61,9 @@ pub fn release_storage() -> usize {
 pub fn parked_storage_bytes() -> usize {
     texture::parked_bytes()
 }
+
+/// Set the most bytes of dropped textures' storage kept for reuse (default
+/// 1 GiB; 0 keeps none), freeing what is over it now; returns the previous limit.
+pub fn set_storage_pool_limit(bytes: usize) -> usize {
+    texture::set_limit(bytes)
+}

@@ -670,6 +670,12 @@ fn release_storage() -> usize {
     parvo_core::release_storage()
 }
 
+/// Set the most bytes the storage pool keeps (`parvo_core::set_storage_pool_limit`); returns the previous limit.
+#[pyfunction]
+fn set_storage_pool_limit(bytes: usize) -> usize {
+    parvo_core::set_storage_pool_limit(bytes)
+}
+
 /// The Jacobian (rows, cols, 2, 2) of a remap's output-to-source map, estimated
 /// from the maps (float32 or float64, both the same; the result has their dtype):
 /// `J[..., i, j]` = d(source_i)/d(output_j), source = (x, y), output = (col, row).
@@ -792,7 +798,7 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SamplerCore>()?;
     add_functions!(
         m,
-        cli_main, plane_scene, warp_bilinear_u8, remap_bilinear_u8, map_jacobian, release_storage,
+        cli_main, plane_scene, warp_bilinear_u8, remap_bilinear_u8, map_jacobian, release_storage, set_storage_pool_limit,
         remap_coords, procedural_texture, _bench_native, _backend, srgb_decode, srgb_encode,
     );
     errors::register(m)?;

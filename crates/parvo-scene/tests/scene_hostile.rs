@@ -36,6 +36,27 @@ fn fails_with(p: &Path, o: &SceneOptions) -> SceneError {
 // ---------------------------------------------------------------- OBJ
 
 #[test]
+fn obj_without_obj_statements_is_an_error_not_an_empty_scene() {
+    // Found by fuzzing (issue 18): random bytes used to load as 0 triangles, silently.
+    let d = tempfile::tempdir().unwrap();
+    let noise: Vec<u8> = (1u8..=255).cycle().take(4000).map(|b| b.wrapping_mul(151)).collect();
+    let e = fails(&write(d.path(), "noise.obj", &noise));
+    assert_eq!(e.kind, SceneErrorKind::Syntax, "{e}");
+    assert!(e.to_string().contains("not an OBJ file"), "{e}");
+    let e = fails(&write(d.path(), "text.obj", "hello world\nthis is not a scene\n"));
+    assert!(e.to_string().contains("\"hello\" is not an OBJ statement") && e.line == Some(1), "{e}");
+    for empty in ["", "# only a comment\n\n   \n"] {
+        let e = fails(&write(d.path(), "empty.obj", empty));
+        assert_eq!(e.kind, SceneErrorKind::Invalid, "{e}");
+        assert!(e.to_string().contains("no OBJ statement"), "{e}");
+    }
+    // Real statements without a face load, with a word that nothing is drawn.
+    let s = load_scene(&write(d.path(), "points.obj", "v 0 0 0\nv 1 0 0\n"), &SceneOptions::default()).unwrap();
+    assert_eq!(s.triangle_count(), 0);
+    assert!(s.warnings.iter().any(|w| w.contains("no triangles")), "{:?}", s.warnings);
+}
+
+#[test]
 fn obj_errors_name_the_line_and_column() {
     let d = tempfile::tempdir().unwrap();
     let cases: &[(&str, SceneErrorKind, u32, u32, &str)] = &[

@@ -8,7 +8,7 @@ pub(crate) mod pyramid_simd;
 mod sat_table;
 
 pub use mip::PyramidFilter;
-pub(crate) use pool::{parked_bytes, release};
+pub(crate) use pool::{parked_bytes, release, set_limit};
 pub use sat_table::SatTable;
 
 use crate::codec::{self as srgb, linear8_lut};

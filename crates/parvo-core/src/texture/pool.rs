@@ -10,12 +10,15 @@
 //! [`MIN_BYTES`] are left to malloc.
 
 use super::Texels;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Smaller buffers come from malloc's own free lists cheaply.
 pub(crate) const MIN_BYTES: usize = 4 << 20;
-/// The most memory the pool holds over all types (and the largest buffer it keeps).
+/// The most memory the pool holds over all types (and the largest buffer it
+/// keeps), unless [`set_limit`] says otherwise.
 pub(crate) const MAX_BYTES: usize = 1 << 30;
+static LIMIT: AtomicUsize = AtomicUsize::new(MAX_BYTES);
 /// Buffers kept per texel type (u8, u16, f32).
 pub(crate) const MAX_BUFFERS: usize = 2;
 
@@ -77,16 +80,17 @@ impl Pool {
     }
 
     fn give(&mut self, t: Texels) {
-        if !(MIN_BYTES..=MAX_BYTES).contains(&bytes_of(&t)) {
+        let limit = LIMIT.load(Ordering::Relaxed);
+        if !(MIN_BYTES..=limit).contains(&bytes_of(&t)) {
             return;
         }
         let kind = std::mem::discriminant(&t);
         self.0.push(t);
         // A buffer only ever evicts its own type's, oldest first (float work does
         // not push out 8-bit work's buffers): at most MAX_BUFFERS of the type,
-        // and within MAX_BYTES over all types, else the newcomer is not kept.
+        // and within the limit over all types, else the newcomer is not kept.
         let same = |b: &Texels| std::mem::discriminant(b) == kind;
-        while self.0.iter().filter(|b| same(b)).count() > MAX_BUFFERS || self.bytes() > MAX_BYTES {
+        while self.0.iter().filter(|b| same(b)).count() > MAX_BUFFERS || self.bytes() > limit {
             let k = self.0.iter().position(same).expect("the newcomer is of its type");
             self.0.remove(k);
         }
@@ -128,6 +132,17 @@ pub fn release() -> usize {
 /// Bytes parked now.
 pub fn parked_bytes() -> usize {
     spare().bytes()
+}
+
+/// Set the most bytes the pool keeps (0: keep nothing); frees the oldest
+/// buffers over it now. Returns the previous limit.
+pub fn set_limit(bytes: usize) -> usize {
+    let mut p = spare();
+    let old = LIMIT.swap(bytes, Ordering::Relaxed);
+    while p.bytes() > bytes {
+        p.0.remove(0);
+    }
+    old
 }
 
 #[cfg(test)]

@@ -308,6 +308,29 @@ impl SceneData {
 /// the GLB magic and as JSON otherwise.
 #[must_use = "the loaded scene, or why it could not be loaded"]
 pub fn load_scene(path: &Path, opts: &SceneOptions) -> Result<SceneData, SceneError> {
+    // The readers recurse once per nesting level of the scene graph, up to
+    // max_depth. They run on a thread whose stack is sized from that limit, so
+    // neither a file nor a caller's small stack (a worker thread's) can overflow it.
+    let stack = (opts.max_depth as usize).saturating_mul(STACK_PER_LEVEL).saturating_add(STACK_BASE);
+    std::thread::scope(|s| {
+        let reader = std::thread::Builder::new()
+            .name("parvo-scene".into())
+            .stack_size(stack)
+            .spawn_scoped(s, || read_scene(path, opts))
+            .map_err(|e| {
+                let m = format!("no thread with a {stack}-byte stack for max_depth {} ({e})", opts.max_depth);
+                SceneError::new(SceneErrorKind::TooLarge, path, m)
+            })?;
+        reader.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
+/// Stack for one level of scene-graph nesting: generous (a reader's frames per
+/// level are a few hundred bytes), since it is only reserved, not touched.
+const STACK_PER_LEVEL: usize = 16 << 10;
+const STACK_BASE: usize = 2 << 20;
+
+fn read_scene(path: &Path, opts: &SceneOptions) -> Result<SceneData, SceneError> {
     let mut budget = ByteBudget { max_file: opts.max_file_bytes, max_total: opts.max_total_bytes, used: 0 };
     let bytes = budget.read(path)?;
     let format = detect_format(path, &bytes)?;
@@ -636,6 +659,10 @@ impl<'o> Builder<'o> {
 
     /// Decode the textures and hand over the scene.
     fn finish(mut self) -> Result<SceneData, SceneError> {
+        // A file that loads but draws nothing must say so, not pass for a scene.
+        if self.meshes.iter().all(|m| m.indices.is_empty()) {
+            self.warn("no triangles", || "the file has no triangles: nothing to draw".to_string());
+        }
         if self.materials.is_empty() {
             self.materials.push(MaterialData::default());
         }

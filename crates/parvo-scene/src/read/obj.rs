@@ -56,8 +56,18 @@ fn tokens<'a>(line: &'a str, out: &mut Vec<(usize, &'a str)>) {
     }
 }
 
+/// Every statement keyword of the OBJ format (Wavefront's OBJ specification,
+/// appendix B1), read by parvo or not: a file with none of them is not OBJ.
+const OBJ_STATEMENTS: &[&str] = &[
+    "v", "vt", "vn", "vp", "f", "fo", "l", "p", "o", "g", "s", "mg", "usemtl", "mtllib", "usemap", "maplib",
+    "cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm", "trim", "hole", "scrv", "sp", "end", "con",
+    "bevel", "c_interp", "d_interp", "lod", "shadow_obj", "trace_obj", "call", "csh",
+];
+
 fn prescan(text: &str, b: &Builder) -> Result<Prescan, SceneError> {
     let path = &b.path;
+    let mut statements = 0u64;
+    let mut first_other: Option<(u32, String)> = None;
     let (mut nv, mut nvt, mut nvn) = (0u64, 0u64, 0u64);
     let mut tris = 0u64;
     let mut corners_total = 0u64;
@@ -68,6 +78,14 @@ fn prescan(text: &str, b: &Builder) -> Result<Prescan, SceneError> {
         let ln = li as u32 + 1;
         tokens(line, &mut tok);
         let Some(&(_, kw)) = tok.first() else { continue };
+        if kw.starts_with('#') {
+            continue;
+        }
+        if OBJ_STATEMENTS.contains(&kw) {
+            statements += 1;
+        } else if first_other.is_none() {
+            first_other = Some((ln, kw.chars().take(40).collect()));
+        }
         let err = |col: usize, kind: SceneErrorKind, m: String| SceneError::new(kind, path, m).at(ln, col as u32 + 1);
         let number = |(col, s): (usize, &str), what: &str| -> Result<f32, SceneError> {
             match s.parse::<f32>() {
@@ -193,6 +211,17 @@ fn prescan(text: &str, b: &Builder) -> Result<Prescan, SceneError> {
             }
             _ => {}
         }
+    }
+    if statements == 0 {
+        return Err(match first_other {
+            Some((ln, kw)) => SceneError::new(
+                SceneErrorKind::Syntax,
+                path,
+                format!("not an OBJ file: \"{kw}\" is not an OBJ statement, and the file has none"),
+            )
+            .at(ln, 1),
+            None => SceneError::new(SceneErrorKind::Invalid, path, "the file has no OBJ statement (empty, or comments only)"),
+        });
     }
     out.short_faces = short_faces;
     Ok(out)
