@@ -123,27 +123,11 @@ impl Texture {
         out: &mut [f32],
         backend: Backend,
     ) -> Result<(Stats, R)> {
-        sampler.validate()?;
         let n = uv.len();
+        validate_call(sampler, n, lod)?;
         let c = self.channels() as usize;
         if out.len() != n * c {
             return Err(Error::arg("out", format!("has {} values, need {} ({} samples x {} channels)", out.len(), n * c, n, c)));
-        }
-        match lod {
-            Lod::Derivatives { duv_dx, duv_dy } => {
-                if duv_dx.len() != n || duv_dy.len() != n {
-                    return Err(Error::arg(
-                        "duv_dx/duv_dy",
-                        format!("{} and {} derivatives for {} samples", duv_dx.len(), duv_dy.len(), n),
-                    ));
-                }
-            }
-            Lod::Level(l) => {
-                if !(l >= 0.0) || l.is_infinite() {
-                    return Err(Error::arg("level", format!("must be a finite number >= 0, got {l}")));
-                }
-            }
-            Lod::Base => {}
         }
         let mut be = self.resolve_backend(sampler, backend);
         let aniso = sampler.filter == Filter::Aniso;
@@ -219,6 +203,28 @@ impl Texture {
         }
         crate::reference::sample::<R>(self, sampler, uv, lod, out)
     }
+}
+
+/// Check a sample call's sampler state and level of detail for `n` samples.
+pub(crate) fn validate_call(sampler: &Sampler, n: usize, lod: Lod<'_>) -> Result<()> {
+    sampler.validate()?;
+    match lod {
+        Lod::Derivatives { duv_dx, duv_dy } => {
+            if duv_dx.len() != n || duv_dy.len() != n {
+                return Err(Error::arg(
+                    "duv_dx/duv_dy",
+                    format!("{} and {} derivatives for {} samples", duv_dx.len(), duv_dy.len(), n),
+                ));
+            }
+        }
+        Lod::Level(l) => {
+            if !(l >= 0.0) || l.is_infinite() {
+                return Err(Error::arg("level", format!("must be a finite number >= 0, got {l}")));
+            }
+        }
+        Lod::Base => {}
+    }
+    Ok(())
 }
 
 /// `out[k] = f(duv_dx[k], duv_dy[k])` for every sample, in parallel blocks.

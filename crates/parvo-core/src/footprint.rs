@@ -6,7 +6,7 @@
 //! [`dense_plan`] operation by operation, and the renderer's `aniso` mode
 //! reads [`Axes`].
 
-use crate::lod::fast_log2;
+use crate::lod::{fast_log2, LevelChoice};
 use crate::types::MAX_PROBES;
 
 /// The footprint ellipse of a Jacobian J = [a b] (columns in level-0 texels):
@@ -155,6 +155,55 @@ pub(crate) fn dense_plan(ax: f32, ay: f32, bx: f32, by: f32, amax: u32, d: f32, 
         (1.0, 0.0)
     };
     Some(DensePlan { m, base, major: [e0 * smax / w0, e1 * smax / h0] })
+}
+
+/// The probes of aniso or aniso-ellipse at one sample: `m` trilinear probes
+/// at uv + t_i `major` (normalised units), weights w_i summing to 1
+/// ([`ProbeLine::offset`]), all on level choice `choice` (lambda `lambda`,
+/// after bias and clamps). The kernel filters with it and `explain` reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ProbeLine {
+    pub choice: LevelChoice,
+    pub lambda: f32,
+    pub major: [f32; 2],
+    pub m: u32,
+    pub spacing: Spacing,
+}
+
+/// Where the probes of a [`ProbeLine`] sit along it, and their weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Spacing {
+    /// One probe at uv.
+    Single,
+    /// The EXT_texture_filter_anisotropic spacing: t_i = i / (N + 1) - 1/2, i = 1..N, weight 1/N.
+    Spec { inv: f32, w: f32 },
+    /// aniso's dense scheme: the midpoints t_i = (i - 1/2) / M - 1/2, weight 1/M.
+    Dense { inv: f32 },
+    /// aniso-ellipse: t_j = j h texels, j = -k..=k, Gaussian weights normalised by `sum`.
+    Gauss { k: i32, h: f64, sr2: f64, sum: f64 },
+}
+
+/// aniso-ellipse's unnormalised Gaussian weight of probe j.
+#[inline(always)]
+pub(crate) fn gauss(j: i32, h: f64, sr2: f64) -> f64 {
+    let t = j as f64 * h;
+    (-t * t / (2.0 * sr2)).exp()
+}
+
+impl ProbeLine {
+    /// Probe `i` (0-based, below `m`): (offset t along `major`, weight).
+    #[inline(always)]
+    pub fn offset(&self, i: u32) -> (f32, f32) {
+        match self.spacing {
+            Spacing::Single => (0.0, 1.0),
+            Spacing::Spec { inv, w } => ((i + 1) as f32 * inv - 0.5, w),
+            Spacing::Dense { inv } => (((i + 1) as f32 - 0.5) * inv - 0.5, inv),
+            Spacing::Gauss { k, h, sr2, sum } => {
+                let j = i as i32 - k;
+                ((j as f64 * h) as f32, (gauss(j, h, sr2) / sum) as f32)
+            }
+        }
+    }
 }
 
 /// Footprint axes longer than this (level-0 texels) count as infinite:

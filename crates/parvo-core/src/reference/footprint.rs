@@ -73,29 +73,23 @@ impl<F: Fetch> Kernel<'_, F> {
         (self.levels[0].wf, self.levels[0].hf)
     }
 
-    /// Probes along `major` (normalised units) at offsets t_i (fractions of it)
-    /// with weights w_i (summing to 1), all in level choice `choice`.
+    /// The probes of `line` around uv, each one `levels_at` its level choice
+    /// with bilinear reconstruction, weighted and summed.
     #[inline(always)]
-    fn probes(
-        &self,
-        uv: [f32; 2],
-        major: [f32; 2],
-        choice: LevelChoice,
-        offsets: impl Iterator<Item = (f32, f32)>,
-        m: u32,
-        st: &mut Stats,
-    ) -> [f32; 4] {
+    fn probes(&self, uv: [f32; 2], line: &ProbeLine, st: &mut Stats) -> [f32; 4] {
         let (wu, wv) = (self.s.wrap_u, self.s.wrap_v);
+        let m = line.m;
         if m == 1 {
             // One probe: exactly the trilinear sample at uv.
             st.probes += 1;
-            return self.levels_at(choice, Reconstruction::Bilinear, wu.reduce(uv[0]), wv.reduce(uv[1]), st);
+            return self.levels_at(line.choice, Reconstruction::Bilinear, wu.reduce(uv[0]), wv.reduce(uv[1]), st);
         }
         let mut acc = [0.0f32; 4];
-        for (t, w) in offsets {
-            let u = wu.reduce(uv[0] + t * major[0]);
-            let v = wv.reduce(uv[1] + t * major[1]);
-            let p = self.levels_at(choice, Reconstruction::Bilinear, u, v, st);
+        for i in 0..m {
+            let (t, w) = line.offset(i);
+            let u = wu.reduce(uv[0] + t * line.major[0]);
+            let v = wv.reduce(uv[1] + t * line.major[1]);
+            let p = self.levels_at(line.choice, Reconstruction::Bilinear, u, v, st);
             for c in 0..4 {
                 acc[c] += w * p[c];
             }
@@ -103,6 +97,23 @@ impl<F: Fetch> Kernel<'_, F> {
         st.probes += m as u64;
         st.weights += m as u64;
         acc
+    }
+
+    /// The probe line of aniso or aniso-ellipse at one point (the filters'
+    /// plan; `explain` reports it). `lam`: GL's lambda before bias and clamps.
+    pub(crate) fn probe_line(&self, dx: [f32; 2], dy: [f32; 2], lam: f32) -> ProbeLine {
+        if self.s.filter == Filter::AnisoEllipse {
+            self.aniso_ellipse_line(dx, dy)
+        } else {
+            self.aniso_line(dx, dy, lam)
+        }
+    }
+
+    /// One probe at uv on the level choice of lambda `lam` (after bias and clamps).
+    fn single_line(&self, lam: f32) -> ProbeLine {
+        let lambda = self.s.lod.apply(lam);
+        let choice = choose_levels(lambda, MipMode::Linear, self.q());
+        ProbeLine { choice, lambda, major: [0.0; 2], m: 1, spacing: Spacing::Single }
     }
 
     /// EXT_texture_filter_anisotropic: Px, Py = |dx|, |dy| in texels,
@@ -123,7 +134,7 @@ impl<F: Fetch> Kernel<'_, F> {
     /// long derivatives, a thin footprint) are filtered along their true axis.
     /// Closer to the 16x16 box truth than the earlier dense scheme on every
     /// test scene (bench/results/notes.md).
-    fn aniso(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+    fn aniso_line(&self, dx: [f32; 2], dy: [f32; 2], lam: f32) -> ProbeLine {
         let (w0, h0) = self.size0();
         // Px^2 and Py^2 exactly as lambda_base computes them, so that N = 1 is trilinear bit for bit.
         let (ax, ay) = (dx[0] * w0, dx[1] * h0);
@@ -132,10 +143,10 @@ impl<F: Fetch> Kernel<'_, F> {
         let d = self.s.probe_density;
         if d > 1.0 && amax > 1 && lam.is_finite() {
             if let Some(pl) = dense_plan(ax, ay, bx, by, amax, d, w0, h0) {
-                let lp = self.s.lod.apply(pl.base);
-                let choice = choose_levels(lp, MipMode::Linear, self.q());
-                let (m, inv) = (pl.m, 1.0 / pl.m as f32);
-                return self.probes(uv, pl.major, choice, (1..=m).map(|i| ((i as f32 - 0.5) * inv - 0.5, inv)), m, st);
+                let lambda = self.s.lod.apply(pl.base);
+                let choice = choose_levels(lambda, MipMode::Linear, self.q());
+                let inv = 1.0 / pl.m as f32;
+                return ProbeLine { choice, lambda, major: pl.major, m: pl.m, spacing: Spacing::Dense { inv } };
             }
         }
         let px2 = ax * ax + ay * ay;
@@ -155,11 +166,16 @@ impl<F: Fetch> Kernel<'_, F> {
             amax
         };
         let base = if n == 1 { lam } else { lam - fast_log2(n as f32) };
-        let lp = self.s.lod.apply(base);
-        let choice = choose_levels(lp, MipMode::Linear, self.q());
+        let lambda = self.s.lod.apply(base);
+        let choice = choose_levels(lambda, MipMode::Linear, self.q());
         let w = 1.0 / n as f32;
         let inv = 1.0 / (n + 1) as f32;
-        self.probes(uv, major, choice, (1..=n).map(|i| (i as f32 * inv - 0.5, w)), n, st)
+        ProbeLine { choice, lambda, major, m: n, spacing: Spacing::Spec { inv, w } }
+    }
+
+    fn aniso(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+        let line = self.aniso_line(dx, dy, lam);
+        self.probes(uv, &line, st)
     }
 
     /// Gaussian-weighted probes on the true footprint ellipse, aimed at a
@@ -174,30 +190,26 @@ impl<F: Fetch> Kernel<'_, F> {
     /// blur leaves to cover, weighted exp(-t^2 / (2 sigma_r^2)) and normalised.
     /// OpenImageIO instead takes 2 ratio - 1 probes with weights exp(-2 x^2)
     /// and no allowance for the probes' own blur.
-    fn aniso_ellipse(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], _lam: f32, st: &mut Stats) -> [f32; 4] {
+    fn aniso_ellipse_line(&self, dx: [f32; 2], dy: [f32; 2]) -> ProbeLine {
         let (w0, h0) = self.size0();
         let q = self.q();
-        let single = |lam: f32, st: &mut Stats| {
-            let choice = choose_levels(self.s.lod.apply(lam), MipMode::Linear, q);
-            self.probes(uv, [0.0; 2], choice, std::iter::empty(), 1, st)
-        };
         let (a, b) = match Jac::of(dx, dy, w0, h0) {
-            Jac::Nan => return single(f32::NAN, st),
-            Jac::Infinite => return single(f32::INFINITY, st),
+            Jac::Nan => return self.single_line(f32::NAN),
+            Jac::Infinite => return self.single_line(f32::INFINITY),
             Jac::Finite { a, b } => (a, b),
         };
         let ax = Axes::of(a, b);
         if ax.major > HUGE {
-            return single(f32::INFINITY, st);
+            return self.single_line(f32::INFINITY);
         }
         if !(ax.major > 0.0) {
-            return single(f32::NEG_INFINITY, st);
+            return self.single_line(f32::NEG_INFINITY);
         }
         let amax = self.s.max_aniso as f64;
         let minor = ax.minor.max(ax.major / amax);
-        let lp = self.s.lod.apply((minor.log2() + AE_LEVEL_BIAS) as f32);
-        let choice = choose_levels(lp, MipMode::Linear, q);
-        let wp = if lp > 0.0 { (lp as f64).exp2() } else { 1.0 };
+        let lambda = self.s.lod.apply((minor.log2() + AE_LEVEL_BIAS) as f32);
+        let choice = choose_levels(lambda, MipMode::Linear, q);
+        let wp = if lambda > 0.0 { (lambda as f64).exp2() } else { 1.0 };
         let sr2 = 0.25 * ax.major * ax.major - (AE_PROBE_SIGMA * wp) * (AE_PROBE_SIGMA * wp);
         let trunc = AE_TRUNCATE;
         let d = self.s.probe_density as f64;
@@ -210,18 +222,18 @@ impl<F: Fetch> Kernel<'_, F> {
         }
         let k = k as i32;
         if k == 0 {
-            return single((minor.log2() + AE_LEVEL_BIAS) as f32, st);
+            return self.single_line((minor.log2() + AE_LEVEL_BIAS) as f32);
         }
         let m = (2 * k + 1) as u32;
         // Direction in normalised units per texel of offset.
         let major = [(ax.dir[0] / w0 as f64) as f32, (ax.dir[1] / h0 as f64) as f32];
-        let g = |j: i32| {
-            let t = j as f64 * h;
-            (-t * t / (2.0 * sr2)).exp()
-        };
-        let sum: f64 = (-k..=k).map(g).sum();
-        let offsets = (-k..=k).map(|j| ((j as f64 * h) as f32, (g(j) / sum) as f32));
-        self.probes(uv, major, choice, offsets, m, st)
+        let sum: f64 = (-k..=k).map(|j| gauss(j, h, sr2)).sum();
+        ProbeLine { choice, lambda, major, m, spacing: Spacing::Gauss { k, h, sr2, sum } }
+    }
+
+    fn aniso_ellipse(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], _lam: f32, st: &mut Stats) -> [f32; 4] {
+        let line = self.aniso_ellipse_line(dx, dy);
+        self.probes(uv, &line, st)
     }
 
     /// The Jacobian's columns in level-0 texels for ewa, sat and supersample,
@@ -257,8 +269,9 @@ impl<F: Fetch> Kernel<'_, F> {
     /// max_aniso, evaluated on the levels floor(lambda_e) and floor(lambda_e) + 1
     /// with lambda_e = log2(minor / MINOR), blended by frac(lambda_e); on each
     /// level every texel with Q < R2 is weighted by the Gaussian table, and the
-    /// weights are normalised to sum to 1.
-    fn ewa(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+    /// weights are normalised to sum to 1. This is its plan ([`EwaPlan`]);
+    /// `ewa` filters with it, `explain` reports it.
+    pub(crate) fn ewa_plan(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32) -> EwaPlan {
         let k = ewa_consts();
         let (a, b) = self.scaled_jacobian(dx, dy, lam);
         let m0 = Sym::outer(a, b);
@@ -310,7 +323,6 @@ impl<F: Fetch> Kernel<'_, F> {
             let f = (0.5 * MAX_EWA_TEXELS_PER_LEVEL as f64 / bound).min(0.5);
             m0 = Sym { p: m0.p * f, q: m0.q * f, r: m0.r * f };
         }
-        st.probes += 1;
         // Periodic modes reduce by whole periods. Under the clamps, moving a centre
         // that lies beyond the edge further out changes nothing once the whole
         // ellipse is past the edge: keep it within the ellipse's reach (clamped
@@ -324,6 +336,12 @@ impl<F: Fetch> Kernel<'_, F> {
             _ => u.clamp(-reach / n, 1.0 + reach / n),
         };
         let (u, v) = (near(self.s.wrap_u, uv[0], w0), near(self.s.wrap_v, uv[1], h0));
+        EwaPlan { lambda: lam_e, choice, m0, u, v }
+    }
+
+    fn ewa(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+        let EwaPlan { choice, m0, u, v, .. } = self.ewa_plan(uv, dx, dy, lam);
+        st.probes += 1;
         match choice {
             LevelChoice::Magnify => self.ewa_level(0, u, v, &m0, st, |_, _, _| {}),
             LevelChoice::One(d) => self.ewa_level(d as usize, u, v, &m0, st, |_, _, _| {}),
@@ -459,8 +477,9 @@ impl<F: Fetch> Kernel<'_, F> {
     /// footprint parallelogram uv + (s - 1/2) d/dx + (t - 1/2) d/dy, s, t in
     /// [0, 1), one jittered point per stratum (deterministic: hashed from the
     /// sample's uv; spp = 1 takes the pixel centre), bilinear at level 0,
-    /// averaged with equal (box) weights.
-    fn supersample(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+    /// averaged with equal (box) weights. This is its plan, the subsample
+    /// positions ([`Strata`]); `supersample` filters with it, `explain` reports it.
+    pub(crate) fn supersample_plan(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32) -> Strata {
         let (w0, h0) = self.size0();
         let (a, b) = self.scaled_jacobian(dx, dy, lam);
         // Back to normalised units per pixel.
@@ -468,23 +487,23 @@ impl<F: Fetch> Kernel<'_, F> {
         let da = [a[0] / w0, a[1] / h0];
         let db = [b[0] / w0, b[1] / h0];
         let spp = self.s.spp;
+        let (nx, ny) = strata(spp);
+        let seed = mix(((uv[0].to_bits() as u64) << 32 | uv[1].to_bits() as u64) ^ 0x5851_F42D_4C95_7F2D);
+        Strata { uv, da, db, spp, nx, ny, seed }
+    }
+
+    fn supersample(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+        let plan = self.supersample_plan(uv, dx, dy, lam);
+        let spp = plan.spp;
         let (wu, wv) = (self.s.wrap_u, self.s.wrap_v);
         st.probes += spp as u64;
         if spp == 1 {
             return self.level(0, Reconstruction::Bilinear, wu.reduce(uv[0]), wv.reduce(uv[1]), st);
         }
-        let (nx, ny) = strata(spp);
-        let seed = mix(((uv[0].to_bits() as u64) << 32 | uv[1].to_bits() as u64) ^ 0x5851_F42D_4C95_7F2D);
         let mut acc = [0.0f64; 4];
         for kk in 0..spp {
-            let z = mix(seed ^ (kk as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let r1 = (z >> 40) as f64 * (1.0 / (1u64 << 24) as f64);
-            let r2 = (z & 0xFF_FFFF) as f64 * (1.0 / (1u64 << 24) as f64);
-            let s = ((kk % nx) as f64 + r1) / nx as f64 - 0.5;
-            let t = ((kk / nx) as f64 + r2) / ny as f64 - 0.5;
-            let u = uv[0] as f64 + s * da[0] + t * db[0];
-            let v = uv[1] as f64 + s * da[1] + t * db[1];
-            let p = self.level(0, Reconstruction::Bilinear, wu.reduce(u as f32), wv.reduce(v as f32), st);
+            let [u, v] = plan.point(kk);
+            let p = self.level(0, Reconstruction::Bilinear, wu.reduce(u), wv.reduce(v), st);
             for c in 0..4 {
                 acc[c] += p[c] as f64;
             }
@@ -492,6 +511,51 @@ impl<F: Fetch> Kernel<'_, F> {
         st.weights += spp as u64;
         let inv = 1.0 / spp as f64;
         acc.map(|x| (x * inv) as f32)
+    }
+}
+
+/// ewa's plan at one point: lambda_e (before the cost bound moved the levels),
+/// the level choice, the ellipse J J^T (level-0 texels^2, widened and bounded)
+/// and the centre the levels are evaluated at.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EwaPlan {
+    pub lambda: f32,
+    pub choice: LevelChoice,
+    pub m0: Sym,
+    pub u: f32,
+    pub v: f32,
+}
+
+/// supersample's plan: spp = nx x ny stratified subsamples of the
+/// parallelogram uv + (s - 1/2) da + (t - 1/2) db (normalised units).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Strata {
+    uv: [f32; 2],
+    da: [f64; 2],
+    db: [f64; 2],
+    pub spp: u32,
+    nx: u32,
+    ny: u32,
+    seed: u64,
+}
+
+impl Strata {
+    /// Subsample `kk` (below spp; spp = 1: the centre) before the wrap, jittered
+    /// in its stratum by a hash of the sample's uv.
+    #[inline(always)]
+    pub(crate) fn point(&self, kk: u32) -> [f32; 2] {
+        if self.spp == 1 {
+            return self.uv;
+        }
+        let (nx, ny) = (self.nx, self.ny);
+        let z = mix(self.seed ^ (kk as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let r1 = (z >> 40) as f64 * (1.0 / (1u64 << 24) as f64);
+        let r2 = (z & 0xFF_FFFF) as f64 * (1.0 / (1u64 << 24) as f64);
+        let s = ((kk % nx) as f64 + r1) / nx as f64 - 0.5;
+        let t = ((kk / nx) as f64 + r2) / ny as f64 - 0.5;
+        let u = self.uv[0] as f64 + s * self.da[0] + t * self.db[0];
+        let v = self.uv[1] as f64 + s * self.da[1] + t * self.db[1];
+        [u as f32, v as f32]
     }
 }
 

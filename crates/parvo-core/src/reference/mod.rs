@@ -7,6 +7,8 @@
 mod footprint;
 mod sat;
 
+pub(crate) use sat::SatPlan;
+
 use crate::codec::{self as srgb, linear8_lut};
 use crate::error::Result;
 use crate::filter::{Filter, Footprint, MipMode, Reconstruction};
@@ -250,6 +252,70 @@ impl<F: Fetch> Kernel<'_, F> {
         let q = (self.levels.len() - 1) as u32;
         self.levels_at(choose_levels(lambda, mode, q), recon, u, v, st)
     }
+
+    /// Where a GL filter's lambda comes from at one point, and its mip mode:
+    /// (lambda after bias and clamps, mode).
+    #[inline(always)]
+    pub(crate) fn gl_lambda(&self, lod: PointLod) -> (f32, MipMode) {
+        let lp = self.s.lod;
+        let (w0, h0) = self.size0();
+        match lod {
+            // No derivatives: lambda = -inf, still subject to the clamps (GL).
+            PointLod::Base => (lp.apply(f32::NEG_INFINITY), self.s.filter.mip_mode()),
+            PointLod::Derivatives(dx, dy) => (lp.apply(lambda_base(dx, dy, w0, h0)), self.s.filter.mip_mode()),
+            PointLod::Level(l) => (lp.apply(l), explicit_mode(self.s.filter)),
+        }
+    }
+
+    /// What a footprint filter sees at one point: the whole Jacobian in
+    /// normalised units per pixel, and GL's lambda before bias and clamps.
+    #[inline(always)]
+    pub(crate) fn footprint_input(&self, lod: PointLod) -> ([f32; 2], [f32; 2], f32) {
+        let (w0, h0) = self.size0();
+        match lod {
+            // No derivatives: a point footprint (lambda -inf, then the clamps).
+            PointLod::Base => ([0.0; 2], [0.0; 2], f32::NEG_INFINITY),
+            PointLod::Derivatives(dx, dy) => (dx, dy, lambda_base(dx, dy, w0, h0)),
+            // An explicit level: an isotropic footprint 2^l level-0 texels across.
+            PointLod::Level(l) => {
+                let e = l.exp2();
+                ([e / w0, 0.0], [0.0, e / h0], l)
+            }
+        }
+    }
+
+    /// One sample of any filter at one point: what `sample` computes for it.
+    #[inline(always)]
+    pub(crate) fn point(&self, uv: [f32; 2], lod: PointLod, st: &mut Stats) -> [f32; 4] {
+        if self.s.filter.footprint() == Footprint::Jacobian {
+            // The footprint filters: the whole Jacobian, in normalised units per pixel.
+            let (dx, dy, lam) = self.footprint_input(lod);
+            self.footprint_sample(uv, dx, dy, lam, st)
+        } else {
+            let (lambda, mode) = self.gl_lambda(lod);
+            self.sample(uv, lambda, mode, st)
+        }
+    }
+}
+
+/// The level of detail of one sample point (one element of a [`Lod`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum PointLod {
+    Base,
+    Derivatives([f32; 2], [f32; 2]),
+    Level(f32),
+}
+
+impl PointLod {
+    /// Sample `i`'s level of detail.
+    #[inline(always)]
+    pub(crate) fn of(lod: Lod<'_>, i: usize) -> PointLod {
+        match lod {
+            Lod::Base => PointLod::Base,
+            Lod::Derivatives { duv_dx, duv_dy } => PointLod::Derivatives(duv_dx[i], duv_dy[i]),
+            Lod::Level(l) => PointLod::Level(l),
+        }
+    }
 }
 
 /// Turn an explicit level into the lambda that choose_levels expects. Non-mipmapped
@@ -261,6 +327,41 @@ pub(crate) fn explicit_mode(filter: Filter) -> MipMode {
     }
 }
 
+/// Something to run with the reference kernel of a texture, whatever its
+/// texel format: [`with_kernel`] builds the kernel and calls `run`.
+pub(crate) trait WithKernel {
+    type Out;
+    fn run<F: Fetch>(self, k: &Kernel<'_, F>) -> Self::Out;
+}
+
+/// Build the reference kernel of `tex` (its texel format's [`Fetch`], the level
+/// views, the summed-area table for sat) and run `w` with it.
+pub(crate) fn with_kernel<W: WithKernel>(tex: &Texture, sampler: &Sampler, w: W) -> Result<W::Out> {
+    let colour = colour_channels(tex.channels()) as usize;
+    let views = level_views(tex);
+    let srgb_ch = |ch: usize| tex.srgb() && ch < colour;
+    let lut8 = |ch: usize| if srgb_ch(ch) { srgb::srgb8_table() } else { linear8_lut() };
+    let luts = [lut8(0), lut8(1), lut8(2), lut8(3)];
+    let srgbs = [srgb_ch(0), srgb_ch(1), srgb_ch(2), srgb_ch(3)];
+    let sat = if sampler.filter == Filter::Sat { Some(tex.sat_table()?) } else { None };
+    macro_rules! go {
+        ($f:expr) => {
+            w.run(&Kernel { f: $f, levels: views, s: sampler, sat })
+        };
+    }
+    Ok(match (tex.texels(), tex.stored_channels()) {
+        (Texels::U8(d), 1) => go!(FetchU8::<1> { d, lut: luts }),
+        (Texels::U8(d), 2) => go!(FetchU8::<2> { d, lut: luts }),
+        (Texels::U8(d), _) => go!(FetchU8::<4> { d, lut: luts }),
+        (Texels::U16(d), 1) => go!(FetchU16::<1> { d, srgb: srgbs }),
+        (Texels::U16(d), 2) => go!(FetchU16::<2> { d, srgb: srgbs }),
+        (Texels::U16(d), _) => go!(FetchU16::<4> { d, srgb: srgbs }),
+        (Texels::F32(d), 1) => go!(FetchF32::<1> { d }),
+        (Texels::F32(d), 2) => go!(FetchF32::<2> { d }),
+        (Texels::F32(d), _) => go!(FetchF32::<4> { d }),
+    })
+}
+
 /// The scalar reference: every filter, every texel format, in parallel
 /// blocks of [`CHUNK`] samples. The caller has validated the arguments.
 pub(crate) fn sample<R: Recorder>(
@@ -270,43 +371,25 @@ pub(crate) fn sample<R: Recorder>(
     lod: Lod<'_>,
     out: &mut [f32],
 ) -> Result<(Stats, R)> {
-    let c = tex.channels() as usize;
-        let colour = colour_channels(tex.channels()) as usize;
-        let views = level_views(tex);
-        let srgb_ch = |ch: usize| tex.srgb() && ch < colour;
-        let lut8 = |ch: usize| if srgb_ch(ch) { srgb::srgb8_table() } else { linear8_lut() };
-        let luts = [lut8(0), lut8(1), lut8(2), lut8(3)];
-        let srgbs = [srgb_ch(0), srgb_ch(1), srgb_ch(2), srgb_ch(3)];
-        let sat = if sampler.filter == Filter::Sat { Some(tex.sat_table()?) } else { None };
-        macro_rules! go {
-            ($f:expr) => {
-                run::<_, R>(
-                    &Kernel { f: $f, levels: views, s: sampler, sat },
-                    uv,
-                    lod,
-                    c,
-                    tex.width() as f32,
-                    tex.height() as f32,
-                    out,
-                )
-            };
+    struct Batch<'a, 'b, R> {
+        uv: &'a [[f32; 2]],
+        lod: Lod<'a>,
+        c: usize,
+        out: &'b mut [f32],
+        _r: std::marker::PhantomData<R>,
+    }
+    impl<R: Recorder> WithKernel for Batch<'_, '_, R> {
+        type Out = (Stats, R);
+        fn run<F: Fetch>(self, k: &Kernel<'_, F>) -> (Stats, R) {
+            run::<F, R>(k, self.uv, self.lod, self.c, self.out)
         }
-        let st = match (tex.texels(), tex.stored_channels()) {
-            (Texels::U8(d), 1) => go!(FetchU8::<1> { d, lut: luts }),
-            (Texels::U8(d), 2) => go!(FetchU8::<2> { d, lut: luts }),
-            (Texels::U8(d), _) => go!(FetchU8::<4> { d, lut: luts }),
-            (Texels::U16(d), 1) => go!(FetchU16::<1> { d, srgb: srgbs }),
-            (Texels::U16(d), 2) => go!(FetchU16::<2> { d, srgb: srgbs }),
-            (Texels::U16(d), _) => go!(FetchU16::<4> { d, srgb: srgbs }),
-            (Texels::F32(d), 1) => go!(FetchF32::<1> { d }),
-            (Texels::F32(d), 2) => go!(FetchF32::<2> { d }),
-            (Texels::F32(d), _) => go!(FetchF32::<4> { d }),
-        };
-    Ok(st)
+    }
+    let c = tex.channels() as usize;
+    with_kernel(tex, sampler, Batch::<R> { uv, lod, c, out, _r: std::marker::PhantomData })
 }
 
-fn level_views(tex: &Texture) -> Vec<LevelView> {
-        tex.levels()
+pub(crate) fn level_views(tex: &Texture) -> Vec<LevelView> {
+    tex.levels()
         .iter()
         .map(|l| LevelView {
             w: l.width as i32,
@@ -321,22 +404,7 @@ fn level_views(tex: &Texture) -> Vec<LevelView> {
 /// Samples per parallel task: large enough to amortise scheduling, small enough to balance.
 pub(crate) const CHUNK: usize = 4096;
 
-fn run<F: Fetch, R: Recorder>(
-    k: &Kernel<'_, F>,
-    uv: &[[f32; 2]],
-    lod: Lod<'_>,
-    c: usize,
-    w0: f32,
-    h0: f32,
-    out: &mut [f32],
-) -> (Stats, R) {
-    let lp = k.s.lod;
-    let filter = k.s.filter;
-    let mode = match lod {
-        Lod::Level(_) => explicit_mode(filter),
-        _ => filter.mip_mode(),
-    };
-    let jac = filter.footprint() == Footprint::Jacobian;
+fn run<F: Fetch, R: Recorder>(k: &Kernel<'_, F>, uv: &[[f32; 2]], lod: Lod<'_>, c: usize, out: &mut [f32]) -> (Stats, R) {
     out.par_chunks_mut(CHUNK * c)
         .enumerate()
         .map(|(ci, o)| {
@@ -346,30 +414,7 @@ fn run<F: Fetch, R: Recorder>(
             for (s, px) in o.chunks_exact_mut(c).enumerate() {
                 let i = base + s;
                 let before = st;
-                let r = if jac {
-                    // The footprint filters: the whole Jacobian, in normalised units per pixel.
-                    let (dx, dy, lam) = match lod {
-                        // No derivatives: a point footprint (lambda -inf, then the clamps).
-                        Lod::Base => ([0.0; 2], [0.0; 2], f32::NEG_INFINITY),
-                        Lod::Derivatives { duv_dx, duv_dy } => {
-                            (duv_dx[i], duv_dy[i], lambda_base(duv_dx[i], duv_dy[i], w0, h0))
-                        }
-                        // An explicit level: an isotropic footprint 2^l level-0 texels across.
-                        Lod::Level(l) => {
-                            let e = l.exp2();
-                            ([e / w0, 0.0], [0.0, e / h0], l)
-                        }
-                    };
-                    k.footprint_sample(uv[i], dx, dy, lam, &mut st)
-                } else {
-                    let lambda = match lod {
-                        // No derivatives: lambda = -inf, still subject to the clamps (GL).
-                        Lod::Base => lp.apply(f32::NEG_INFINITY),
-                        Lod::Derivatives { duv_dx, duv_dy } => lp.apply(lambda_base(duv_dx[i], duv_dy[i], w0, h0)),
-                        Lod::Level(l) => lp.apply(l),
-                    };
-                    k.sample(uv[i], lambda, mode, &mut st)
-                };
+                let r = k.point(uv[i], PointLod::of(lod, i), &mut st);
                 rec.rec(&before, &st);
                 px.copy_from_slice(&r[..c]);
             }

@@ -37,7 +37,7 @@ use crate::wrap::Wrap;
 
 /// Up to 8 (coefficient, table position) terms of a linear functional of S along one axis.
 #[derive(Default)]
-struct Terms {
+pub(crate) struct Terms {
     n: usize,
     t: [(f64, f64); 8],
 }
@@ -58,7 +58,7 @@ impl Terms {
         self.t[self.n] = (coef, pos);
         self.n += 1;
     }
-    fn iter(&self) -> impl Iterator<Item = &(f64, f64)> {
+    pub(crate) fn iter(&self) -> impl Iterator<Item = &(f64, f64)> {
         self.t[..self.n].iter().filter(|e| e.0 != 0.0)
     }
 }
@@ -118,12 +118,24 @@ fn inside(x0: f64, x1: f64, n: f64) -> f64 {
     (x1.min(n) - x0.max(0.0)).max(0.0)
 }
 
+/// sat's plan at one point.
+pub(crate) enum SatPlan {
+    /// A small footprint: the mean of the bilinear reconstruction of level 0
+    /// over uv +- (ex, ey) texels, from the texels (`small_box`).
+    Small { ex: f64, ey: f64 },
+    /// The box over [x0, x1] x [y0, y1] (level-0 texels, the texture extended
+    /// by the wrap modes) as linear functionals of the table along each axis:
+    /// the integral is sum over the terms (cx, px) of tx and (cy, py) of ty of
+    /// cx cy S(px, py).
+    Box { x0: f64, x1: f64, y0: f64, y1: f64, tx: Terms, ty: Terms },
+}
+
 impl<F: Fetch> Kernel<'_, F> {
-    /// Box over the footprint's bounding rectangle at level 0, from the table.
-    pub(crate) fn sat_sample(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
-        let tab = self.sat.expect("sat table");
+    /// sat's plan (module docs): the rectangle and how the table integrates it.
+    pub(crate) fn sat_plan(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32) -> SatPlan {
         let (a, b) = self.scaled_jacobian(dx, dy, lam);
-        let (wn, hn) = (tab.w as f64, tab.h as f64);
+        let lv = &self.levels[0];
+        let (wn, hn) = (lv.w as f64, lv.h as f64);
         // Half-extents of the bounding rectangle, widened by the texel's own box
         // (variances add: e^2 + 1/4), so that a point footprint is the bilinear value
         // (a unit box over unit-square texels is the tent) and large ones barely change.
@@ -132,7 +144,7 @@ impl<F: Fetch> Kernel<'_, F> {
         if ex <= SMALL && ey <= SMALL {
             // Magnified and small footprints: the exact box of the bilinear
             // reconstruction over the rectangle, from the texels themselves.
-            return self.small_box(uv, ex, ey, st);
+            return SatPlan::Small { ex, ey };
         }
         let hx = (ex * ex + 0.25).sqrt();
         let hy = (ey * ey + 0.25).sqrt();
@@ -160,6 +172,32 @@ impl<F: Fetch> Kernel<'_, F> {
         let mut ty = Terms::default();
         antiderivative(&mut ty, y1, hn, wv, 1.0);
         antiderivative(&mut ty, y0, hn, wv, -1.0);
+        SatPlan::Box { x0, x1, y0, y1, tx, ty }
+    }
+
+    /// The fraction of the box [x0, x1] x [y0, y1] that lies outside the
+    /// texture under clamp-to-border (the border colour's weight; 0 otherwise).
+    pub(crate) fn sat_border_weight(&self, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
+        let lv = &self.levels[0];
+        let bu = self.s.wrap_u == Wrap::ClampToBorder;
+        let bv = self.s.wrap_v == Wrap::ClampToBorder;
+        if !(bu || bv) {
+            return 0.0;
+        }
+        let lx = if bu { inside(x0, x1, lv.w as f64) } else { x1 - x0 };
+        let ly = if bv { inside(y0, y1, lv.h as f64) } else { y1 - y0 };
+        // As the filter computes it: times the reciprocal of the area.
+        let inv = 1.0 / ((x1 - x0) * (y1 - y0));
+        1.0 - lx * ly * inv
+    }
+
+    /// Box over the footprint's bounding rectangle at level 0, from the table.
+    pub(crate) fn sat_sample(&self, uv: [f32; 2], dx: [f32; 2], dy: [f32; 2], lam: f32, st: &mut Stats) -> [f32; 4] {
+        let tab = self.sat.expect("sat table");
+        let (x0, x1, y0, y1, tx, ty) = match self.sat_plan(uv, dx, dy, lam) {
+            SatPlan::Small { ex, ey } => return self.small_box(uv, ex, ey, st),
+            SatPlan::Box { x0, x1, y0, y1, tx, ty } => (x0, x1, y0, y1, tx, ty),
+        };
         let mut acc = [0.0f64; 4];
         for &(cy, py) in ty.iter() {
             for &(cx, px) in tx.iter() {
@@ -178,12 +216,10 @@ impl<F: Fetch> Kernel<'_, F> {
         for ch in 0..4 {
             out[ch] = if ch < tab.c { (acc[ch] * tab.scale[ch] * inv) as f32 } else if ch == 3 { 1.0 } else { 0.0 };
         }
-        let bu = wu == Wrap::ClampToBorder;
-        let bv = wv == Wrap::ClampToBorder;
+        let bu = self.s.wrap_u == Wrap::ClampToBorder;
+        let bv = self.s.wrap_v == Wrap::ClampToBorder;
         if bu || bv {
-            let lx = if bu { inside(x0, x1, wn) } else { x1 - x0 };
-            let ly = if bv { inside(y0, y1, hn) } else { y1 - y0 };
-            let outside = (1.0 - lx * ly * inv) as f32;
+            let outside = self.sat_border_weight(x0, x1, y0, y1) as f32;
             for (o, bc) in out.iter_mut().zip(&self.s.border) {
                 *o += outside * bc;
             }
