@@ -11,7 +11,7 @@
 //! Modules are layered; each imports only those listed before it
 //! (docs/ARCHITECTURE.md): `named`, `error`, `math`, `filter`, `wrap`, `lod`, `types`,
 //! `codec`, `footprint`, `texture`, `reference` (the scalar kernel: the spec),
-//! `simd`, `dispatch`, `warp`. Every public item has one path: the
+//! `simd`, `dispatch`, `warp`, `explain` (one sample point, explained). Every public item has one path: the
 //! re-exports below, and the `srgb` and `warp` namespaces.
 
 #[macro_use]
@@ -29,10 +29,12 @@ mod reference;
 mod simd;
 mod dispatch;
 pub mod warp;
+mod explain;
 #[cfg(test)]
 mod testutil;
 
 pub use error::{Error, ErrorKind, Result};
+pub use explain::{Explanation, FootprintInfo, Probe, TexelSource, TexelWeight, MAX_EXPLAIN_ENTRIES};
 pub use filter::{Filter, Footprint, MipMode, Reconstruction};
 pub use footprint::{strata, Axes};
 pub use lod::{choose_levels, fast_log2, lambda_base, LevelChoice, LodParams};

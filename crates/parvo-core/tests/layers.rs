@@ -19,6 +19,7 @@ const LAYERS: &[&[&str]] = &[
     &["simd"],
     &["dispatch"],
     &["warp"],
+    &["explain"],
 ];
 
 fn layer(m: &str) -> Option<usize> {
