@@ -16,6 +16,7 @@ MAX_SPP: int
 PROBE_DENSITY_RANGE: Tuple[float, float]
 MAX_PROBES: int
 MAX_EWA_TEXELS_PER_LEVEL: int
+MAX_EXPLAIN_ENTRIES: int
 DEFAULT_MAX_TEXELS: int
 MAX_OUTPUT_PIXELS: int
 RASTER_MAX_SIDE: int
@@ -84,6 +85,9 @@ class TextureCore:
         profile: bool = False,
         out: Optional[npt.NDArray[np.float32]] = None,
     ) -> Tuple[npt.NDArray[np.float32], Dict[str, float]]: ...
+    def explain(
+        self, points: _Points, sampler: SamplerCore, level: Optional[float], max_entries: int = 65536
+    ) -> Dict[str, Any]: ...
     def footprint_axes(
         self, duv_dx: npt.NDArray[np.float32], duv_dy: npt.NDArray[np.float32]
     ) -> npt.NDArray[np.float32]: ...

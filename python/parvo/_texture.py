@@ -22,6 +22,8 @@ DEFAULT_MAX_TEXELS: int = int(_parvo.DEFAULT_MAX_TEXELS)
 MAX_ANISO_RANGE: Tuple[int, int] = (1, int(_parvo.MAX_ANISO))
 SPP_RANGE: Tuple[int, int] = (1, int(_parvo.MAX_SPP))
 PROBE_DENSITY_RANGE: Tuple[float, float] = (float(_parvo.PROBE_DENSITY_RANGE[0]), float(_parvo.PROBE_DENSITY_RANGE[1]))
+#: Largest accepted ``max_entries`` of Texture.explain.
+MAX_EXPLAIN_ENTRIES: int = int(_parvo.MAX_EXPLAIN_ENTRIES)
 
 _DTYPES = (np.dtype(np.uint8), np.dtype(np.uint16), np.dtype(np.float32))
 
@@ -433,6 +435,28 @@ class Texture:
         texels of level 0, or of the nearest level with ``level``; they are not
         used inside the mipmapped or footprint filters.
         """
+        lead, uvs, dx, dy, lvl, core = self._sample_args(uv, duv_dx, duv_dy, filter, wrap, border, lod_bias,
+                                                         min_lod, max_lod, level, max_aniso, spp, probe_density)
+        c = self.channels
+        out2 = None
+        if out is not None:
+            if not isinstance(out, np.ndarray) or out.dtype != np.float32 or not out.flags.c_contiguous:
+                raise TypeError("out: expected a C-contiguous float32 ndarray")
+            if out.shape != tuple(lead) + (c,):
+                raise ValueError(f"out: shape {out.shape}, need {tuple(lead) + (c,)}")
+            out2 = out.reshape(-1, c)
+        res, st = self._core.sample((uvs, dx, dy), core, lvl, profile=bool(stats), out=out2)
+        result = out if out is not None else res.reshape(tuple(lead) + (c,))
+        if stats:
+            return result, dict(st)
+        return result
+
+    def _sample_args(self, uv: Any, duv_dx: Any, duv_dy: Any, filter: str, wrap: WrapArg, border: Any,
+                     lod_bias: Any, min_lod: Any, max_lod: Any, level: Any, max_aniso: Any, spp: Any,
+                     probe_density: Any) -> Tuple[Tuple[int, ...], np.ndarray, Optional[np.ndarray],
+                                                  Optional[np.ndarray], Optional[float], _parvo.SamplerCore]:
+        """The checked arguments of :meth:`sample` and :meth:`explain`: (leading shape of uv,
+        uv as (N, 2) float32, duv_dx and duv_dy likewise or None, level or None, sampler state)."""
         _check_name("filter", filter, FILTERS)
         wu, wv = _wraps(wrap)
         uvs_arr = np.asarray(uv)
@@ -450,22 +474,83 @@ class Texture:
         if level is not None:
             lvl = _finite("level", level)
             if lvl < 0:
-                raise ValueError(f"level: must be >= 0, got {lvl}")
+                raise InvalidArgumentError(f"level: must be >= 0, got {lvl}")
         sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
-        c = self.channels
-        out2 = None
-        if out is not None:
-            if not isinstance(out, np.ndarray) or out.dtype != np.float32 or not out.flags.c_contiguous:
-                raise TypeError("out: expected a C-contiguous float32 ndarray")
-            if out.shape != tuple(lead) + (c,):
-                raise ValueError(f"out: shape {out.shape}, need {tuple(lead) + (c,)}")
-            out2 = out.reshape(-1, c)
-        res, st = self._core.sample((uvs, dx, dy), sp.core(filter, wu, wv, _border(border, c)), lvl,
-                                    profile=bool(stats), out=out2)
-        result = out if out is not None else res.reshape(tuple(lead) + (c,))
-        if stats:
-            return result, dict(st)
-        return result
+        return tuple(lead), uvs, dx, dy, lvl, sp.core(filter, wu, wv, _border(border, self.channels))
+
+    def explain(self, uv: Any, duv_dx: Any = None, duv_dy: Any = None, *, filter: str = "trilinear",
+                wrap: WrapArg = "repeat", border: Any = None, lod_bias: float = 0.0,
+                min_lod: Optional[float] = None, max_lod: Optional[float] = None,
+                level: Optional[float] = None, max_aniso: int = 16, spp: int = 16,
+                probe_density: float = 1.0, max_entries: int = 65536) -> Dict[str, Any]:
+        """What the filter does at one sample point: every texel it reads, with its weight.
+
+        The arguments are those of :meth:`sample` for one point. The result is
+        the scalar reference kernel's own (``PARVO_BACKEND=scalar``): the texel
+        weights are read off that kernel, not computed by a second model of the
+        filter, so that ``sum(weight * value)`` over ``texels`` is ``color`` and
+        the weights sum to 1 (to float precision; a non-finite uv reads nothing).
+
+        Parameters
+        ----------
+        uv : array_like, shape (2,)
+            One normalised texture coordinate (u, v).
+        duv_dx, duv_dy : array_like, shape (2,), optional
+            Its derivatives in normalised units per pixel, as for :meth:`sample`.
+        filter, wrap, border, lod_bias, min_lod, max_lod, level, max_aniso, spp, probe_density
+            As for :meth:`sample`.
+        max_entries : int
+            Most entries of ``texels`` (1..2**20, default 65536); beyond it the
+            list is cut (``truncated``); ``color`` and ``stats`` stay exact.
+
+        Returns
+        -------
+        dict
+            ``color``: list of C floats, the linear sample (what :meth:`sample`
+            returns with the scalar backend, bit for bit).
+            ``lambda``: the level of detail the filter used (float), or None
+            where it uses none (``nearest``, ``bilinear``, the cubics, ``sat``,
+            ``supersample``) or it is not finite (no derivatives).
+            ``levels``: list of the levels read.
+            ``footprint``: ``jacobian`` [[du/dx, du/dy], [dv/dx, dv/dy]] in
+            level-0 texels per pixel; ``major``, ``minor``, ``direction`` as
+            :meth:`footprint_axes`; ``parallelogram``: its 4 corners [x, y] in
+            level-0 texel coordinates (x right, y down).
+            ``probes``: list of {``uv`` (before the wrap), ``level`` (d + the
+            blend weight of d + 1 where two levels are blended), ``weight``}:
+            the positions looked up (one for the GL filters, the cubics,
+            ``ewa`` and ``sat``; N for ``aniso``, ``aniso-ellipse``; spp for
+            ``supersample``).
+            ``texels``: list of {``level``, ``i``, ``j``, ``weight``,
+            ``value``} for every texel with a nonzero total weight (i, j its
+            indices in that level after the wrap; a texel read several times
+            is one entry), and {``border``: True, ``weight``, ``value``} for
+            the border colour; values are linear (sRGB decoded); in the order
+            first read (``sat``: row by row), the border last.
+            ``truncated``: True where ``texels`` was cut at ``max_entries``.
+            ``stats``: the counters of :meth:`sample` with ``stats=True`` for
+            this one point.
+
+        Raises
+        ------
+        ValueError
+            ``uv`` (or a derivative) is not one point of shape (2,).
+        parvo.InvalidArgumentError, parvo.UnknownNameError
+            As for :meth:`sample`, naming the argument; ``max_entries`` out of range.
+
+        Examples
+        --------
+        >>> t = Texture(np.arange(16, dtype=np.float32).reshape(4, 4))
+        >>> e = t.explain([0.25, 0.25], filter="bilinear")
+        >>> [(x["i"], x["j"], x["weight"]) for x in e["texels"]]
+        [(0, 0, 0.25), (1, 0, 0.25), (0, 1, 0.25), (1, 1, 0.25)]
+        """
+        if np.shape(uv) != (2,):
+            raise ValueError(f"uv: explain takes one point of shape (2,), got shape {np.shape(uv)}")
+        _, uvs, dx, dy, lvl, core = self._sample_args(uv, duv_dx, duv_dy, filter, wrap, border, lod_bias,
+                                                      min_lod, max_lod, level, max_aniso, spp, probe_density)
+        n = _int_in("max_entries", max_entries, 1, MAX_EXPLAIN_ENTRIES)
+        return dict(self._core.explain((uvs, dx, dy), core, lvl, max_entries=n))
 
     def footprint_axes(self, duv_dx: Any, duv_dy: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The footprint ellipse of each pixel, in level-0 texels.

@@ -127,3 +127,54 @@ def box_integral_of_bilinear(level, centre_uv, half_u, half_v, n=800, wrap=("rep
     uu, vv = np.meshgrid(centre_uv[0] + 2 * half_u * t, centre_uv[1] + 2 * half_v * tv)
     pts = np.stack([uu.ravel(), vv.ravel()], -1)
     return bilinear(level, pts, wrap).mean(0)
+
+
+def _add(weights, key, w):
+    if w != 0.0:
+        weights[key] = weights.get(key, 0.0) + w
+
+
+def texel_weights(filter, sizes, uv, lam, wrap=("repeat", "repeat")):
+    """The GL weight of every texel for ``nearest``, ``bilinear`` and ``trilinear``
+    (GL 4.6 section 8.14, Vulkan's wrap): {(level, i, j): weight, "border": weight},
+    zero weights dropped, a texel reached twice through the wrap summed.
+    ``sizes``: (width, height) per level; ``lam``: lambda after bias and clamps."""
+    u, v = (float(np.float32(x)) for x in uv)
+    q = len(sizes) - 1
+
+    def texel(weights, k, i, j, w):
+        wk, hk = sizes[k]
+        ii, oki = wrap_index(i, wk, wrap[0])
+        jj, okj = wrap_index(j, hk, wrap[1])
+        _add(weights, (k, int(ii), int(jj)) if oki and okj else "border", w)
+
+    def near(weights, k, w):
+        wk, hk = sizes[k]
+        texel(weights, k, int(np.floor(u * wk)), int(np.floor(v * hk)), w)
+
+    def lin(weights, k, w):
+        wk, hk = sizes[k]
+        x, y = u * wk - 0.5, v * hk - 0.5
+        i0, j0 = int(np.floor(x)), int(np.floor(y))
+        a, b = x - i0, y - j0
+        for di, dj, f in ((0, 0, (1 - a) * (1 - b)), (1, 0, a * (1 - b)), (0, 1, (1 - a) * b), (1, 1, a * b)):
+            texel(weights, k, i0 + di, j0 + dj, w * f)
+
+    weights = {}
+    if filter == "nearest":
+        near(weights, 0, 1.0)
+    elif filter == "bilinear":
+        lin(weights, 0, 1.0)
+    elif filter == "trilinear":
+        if not lam > 0:
+            lin(weights, 0, 1.0)
+        elif lam >= q:
+            lin(weights, q, 1.0)
+        else:
+            d = int(np.floor(lam))
+            f = lam - d
+            lin(weights, d, 1 - f)
+            lin(weights, d + 1, f)
+    else:
+        raise ValueError(filter)
+    return weights

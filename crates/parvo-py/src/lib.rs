@@ -116,6 +116,15 @@ fn points<'a>(p: &'a Points<'_>) -> PyResult<(&'a [[f32; 2]], Derivatives<'a>)> 
     Ok((uv, d))
 }
 
+/// Where the level of detail comes from: an explicit level, else the derivatives, else level 0.
+fn lod_of(level: Option<f32>, d: Derivatives<'_>) -> Lod<'_> {
+    match (level, d) {
+        (Some(l), _) => Lod::Level(l),
+        (None, Some((a, b))) => Lod::Derivatives { duv_dx: a, duv_dy: b },
+        (None, None) => Lod::Base,
+    }
+}
+
 /// What a warp writes off the image, as Python passes it: (cval, linear per
 /// channel; ewa_magnify_bilinear; reflect): the core's `RemapOptions`.
 type Outside = ([f32; 4], bool, bool);
@@ -211,6 +220,56 @@ fn stats_dict<'py>(py: Python<'py>, st: &Stats, profile: Option<&CostProfile>) -
             d.set_item(format!("{}_max", c.name()), p.max(c))?;
         }
     }
+    Ok(d)
+}
+
+/// `parvo.Texture.explain`'s dict (keys and types as its docstring gives them).
+fn explanation_dict<'py>(py: Python<'py>, e: &parvo_core::Explanation) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("color", &e.color)?;
+    d.set_item("lambda", e.lambda)?;
+    d.set_item("levels", &e.levels)?;
+    let f = &e.footprint;
+    let fp = PyDict::new(py);
+    fp.set_item("jacobian", f.jacobian.map(|r| r.to_vec()).to_vec())?;
+    fp.set_item("major", f.major)?;
+    fp.set_item("minor", f.minor)?;
+    fp.set_item("direction", f.direction.to_vec())?;
+    fp.set_item("parallelogram", f.parallelogram.map(|p| p.to_vec()).to_vec())?;
+    d.set_item("footprint", fp)?;
+    let probes = e
+        .probes
+        .iter()
+        .map(|p| {
+            let pd = PyDict::new(py);
+            pd.set_item("uv", p.uv.to_vec())?;
+            pd.set_item("level", p.level)?;
+            pd.set_item("weight", p.weight)?;
+            Ok(pd)
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    d.set_item("probes", probes)?;
+    let texels = e
+        .texels
+        .iter()
+        .map(|t| {
+            let td = PyDict::new(py);
+            match t.source {
+                parvo_core::TexelSource::Texel { level, i, j } => {
+                    td.set_item("level", level)?;
+                    td.set_item("i", i)?;
+                    td.set_item("j", j)?;
+                }
+                parvo_core::TexelSource::Border => td.set_item("border", true)?,
+            }
+            td.set_item("weight", t.weight)?;
+            td.set_item("value", &t.value)?;
+            Ok(td)
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    d.set_item("texels", texels)?;
+    d.set_item("truncated", e.truncated)?;
+    d.set_item("stats", stats_dict(py, &e.stats, Some(&e.profile))?)?;
     Ok(d)
 }
 
@@ -350,11 +409,7 @@ impl TextureCore {
         let sampler = &sampler.inner;
         let (uvs, d) = crate::points(&points)?;
         let (n, c) = (uvs.len(), self.channels as usize);
-        let lod = match (level, d) {
-            (Some(l), _) => Lod::Level(l),
-            (None, Some((a, b))) => Lod::Derivatives { duv_dx: a, duv_dy: b },
-            (None, None) => Lod::Base,
-        };
+        let lod = lod_of(level, d);
         let arr = match out {
             Some(o) => {
                 if o.shape() != [n, c] {
@@ -374,6 +429,29 @@ impl TextureCore {
             }
         })?;
         Ok((arr, stats_dict(py, &st.0, st.1.as_ref())?))
+    }
+
+    /// Explain one sample point ((1, 2) uv, optional (1, 2) derivatives):
+    /// the dict of `parvo.Texture.explain` (the core's `Texture::explain`,
+    /// the scalar reference at this point).
+    #[pyo3(signature = (points, sampler, level, max_entries=65536))]
+    fn explain<'py>(
+        &self,
+        py: Python<'py>,
+        points: Points<'py>,
+        sampler: &SamplerCore,
+        level: Option<f32>,
+        max_entries: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let sampler = &sampler.inner;
+        let (uvs, d) = crate::points(&points)?;
+        if uvs.len() != 1 {
+            return Err(arg_err(format!("uv: explain takes one point, got {}", uvs.len())));
+        }
+        let lod = lod_of(level, d);
+        let t = &self.inner;
+        let e = guarded(py, || t.explain(sampler, uvs[0], lod, max_entries))?.map_err(core_err)?;
+        explanation_dict(py, &e)
     }
 
     /// Footprint ellipse per sample: (N, 4) float32 [major, minor, dir_x, dir_y] in level-0 texels.
@@ -802,6 +880,7 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PROBE_DENSITY_RANGE", parvo_core::PROBE_DENSITY_RANGE)?;
     m.add("MAX_PROBES", parvo_core::MAX_PROBES)?;
     m.add("MAX_EWA_TEXELS_PER_LEVEL", parvo_core::MAX_EWA_TEXELS_PER_LEVEL)?;
+    m.add("MAX_EXPLAIN_ENTRIES", parvo_core::MAX_EXPLAIN_ENTRIES)?;
     m.add("DEFAULT_MAX_TEXELS", parvo_core::Limits::default().max_texels)?;
     m.add("MAX_OUTPUT_PIXELS", parvo_core::warp::MAX_OUTPUT_PIXELS)?;
     m.add("RASTER_MAX_SIDE", parvo_raster::raster::MAX_SIDE)?;
