@@ -20,7 +20,8 @@
 //! filters' own plans (`ProbeLine`, `EwaPlan`, `Strata`, the level choice).
 //!
 //! Cost: ceil((distinct texels + 1) / 4) runs of the kernel's reads, at most
-//! `max_entries` texels weighed; sat's expansion is O(W + H) plus the entries.
+//! `max_entries` texels weighed, the runs in parallel where there are many;
+//! sat's expansion is O(W + H) plus the entries.
 
 use crate::dispatch::validate_call;
 use crate::error::{Error, Result};
@@ -31,12 +32,16 @@ use crate::reference::{with_kernel, Fetch, Kernel, PointLod, SatPlan, WithKernel
 use crate::texture::Texture;
 use crate::types::{CostProfile, Lod, Recorder, Sampler, Stats};
 use crate::wrap::Wrap;
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Largest accepted `max_entries` of [`Texture::explain`].
 pub const MAX_EXPLAIN_ENTRIES: usize = 1 << 20;
+
+/// Texel reads of all indicator runs together above which they run in parallel.
+const PARALLEL_READS: usize = 1 << 16;
 
 /// Where a weight of [`Texture::explain`] applies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -332,7 +337,7 @@ impl<F: Fetch> Fetch for Recording<'_, F> {
 struct OneHot<'a> {
     reads: &'a [usize],
     slot: &'a [usize],
-    lo: AtomicUsize,
+    lo: usize,
     pos: AtomicUsize,
     bad: AtomicBool,
 }
@@ -340,7 +345,7 @@ struct OneHot<'a> {
 impl Fetch for OneHot<'_> {
     #[inline(always)]
     fn fetch(&self, idx: usize) -> [f32; 4] {
-        // One thread runs the kernel here: plain loads and stores.
+        // One thread runs each kernel: plain loads and stores.
         let t = self.pos.load(Ordering::Relaxed);
         self.pos.store(t + 1, Ordering::Relaxed);
         let mut p = [0.0; 4];
@@ -348,7 +353,7 @@ impl Fetch for OneHot<'_> {
             self.bad.store(true, Ordering::Relaxed);
             return p;
         }
-        let s = self.slot[t].wrapping_sub(self.lo.load(Ordering::Relaxed));
+        let s = self.slot[t].wrapping_sub(self.lo);
         if s < 4 {
             p[s] = 1.0;
         }
@@ -383,8 +388,6 @@ fn weigh<F: Fetch>(
         .collect();
     let weighed = order.len().min(max_entries);
     let slots = border + weighed;
-    let mut weights = vec![0.0f64; slots];
-    let hot = OneHot { reads: &reads, slot: &slot, lo: AtomicUsize::new(0), pos: AtomicUsize::new(0), bad: AtomicBool::new(false) };
     let mut sb = *k.s;
     if border == 1 {
         // Slot 0, in channel 0 of the first run.
@@ -392,18 +395,28 @@ fn weigh<F: Fetch>(
     }
     let mut s0 = *k.s;
     s0.border = [0.0; 4];
-    let with_border = Kernel { f: &hot, levels: k.levels.clone(), s: &sb, sat: k.sat };
-    let without = Kernel { f: &hot, levels: k.levels.clone(), s: &s0, sat: k.sat };
-    for lo in (0..slots).step_by(4) {
-        hot.lo.store(lo, Ordering::Relaxed);
-        hot.pos.store(0, Ordering::Relaxed);
-        let kernel = if lo == 0 { &with_border } else { &without };
+    // Run r weighs slots 4r..4r + 4; None where it did not read what was recorded.
+    let run = |r: usize| -> Option<[f32; 4]> {
+        let lo = 4 * r;
+        let hot = OneHot { reads: &reads, slot: &slot, lo, pos: AtomicUsize::new(0), bad: AtomicBool::new(false) };
+        let kernel = Kernel { f: hot, levels: k.levels.clone(), s: if lo == 0 { &sb } else { &s0 }, sat: k.sat };
         let w = kernel.point(uv, lod, &mut Stats::default());
-        if hot.bad.load(Ordering::Relaxed) || hot.pos.load(Ordering::Relaxed) != reads.len() {
-            return Err(Error::arg("uv", "explain: the kernel read other texels than recorded"));
-        }
+        let ok = !kernel.f.bad.load(Ordering::Relaxed) && kernel.f.pos.load(Ordering::Relaxed) == reads.len();
+        ok.then_some(w)
+    };
+    let runs = slots.div_ceil(4);
+    // The runs are independent: in parallel where they read many texels in all
+    // (huge footprints), in this thread for the typical point.
+    let results: Vec<Option<[f32; 4]>> = if runs * reads.len() > PARALLEL_READS {
+        (0..runs).into_par_iter().map(run).collect()
+    } else {
+        (0..runs).map(run).collect()
+    };
+    let mut weights = vec![0.0f64; slots];
+    for (r, w) in results.into_iter().enumerate() {
+        let w = w.ok_or_else(|| Error::arg("uv", "explain: the kernel read other texels than recorded"))?;
         for (ch, &x) in w.iter().enumerate() {
-            if let Some(e) = weights.get_mut(lo + ch) {
+            if let Some(e) = weights.get_mut(4 * r + ch) {
                 *e = x as f64;
             }
         }
