@@ -154,7 +154,7 @@ def case_scene(fdp: atheris.FuzzedDataProvider) -> None:
         s = parvo.load_scene(p)
     except OSError:  # parvo.FileError: documented for scene files (a missing texture beside it, say)
         return
-    img = parvo.render(s, width=fdp.ConsumeIntInRange(1, 24), height=fdp.ConsumeIntInRange(1, 24))
+    img = parvo.render(s, fdp.ConsumeIntInRange(1, 24), fdp.ConsumeIntInRange(1, 24))
     assert np.all(np.isfinite(np.asarray(img, np.float64)))
 
 
@@ -165,7 +165,8 @@ def case_render(fdp: atheris.FuzzedDataProvider) -> None:
             kw[k] = scalar(fdp) if k not in ("width", "height") or fdp.ConsumeBool() else fdp.ConsumeIntInRange(-2, 24)
     kw.setdefault("width", 8)
     kw.setdefault("height", 6)
-    parvo.render(name(fdp) if fdp.ConsumeIntInRange(0, 3) == 0 else "plane", **kw)
+    w, h = kw.pop("width"), kw.pop("height")
+    parvo.render(name(fdp) if fdp.ConsumeIntInRange(0, 3) == 0 else parvo.scenes.plane(), w, h, **kw)
 
 
 CASES: List[Callable[[atheris.FuzzedDataProvider], None]] = [case_texture, case_sample, case_warp, case_scene,

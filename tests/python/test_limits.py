@@ -28,18 +28,19 @@ def test_warp_output_pixels_are_refused_before_the_output_is_allocated():
     img = np.zeros((8, 8, 3), np.uint8)
     side = int(np.sqrt(parvo.warp.MAX_OUTPUT_PIXELS)) + 1  # just over 2^28 pixels: 805 MB of RGB8
     e, peak = traced_peak(lambda: parvo.warp_perspective(img, np.eye(3), (side, side), filter="bilinear"))
-    assert isinstance(e, parvo.TooLargeError) and e.arg == "output_shape", e
+    assert isinstance(e, parvo.TooLargeError) and str(e).startswith("output_shape"), e
     assert peak < 1 << 20, peak
     m = np.zeros((1, 1), np.float32)
     big = np.broadcast_to(m, (side, side))  # a view: no memory behind it
     e, peak = traced_peak(lambda: parvo.remap(img, big, big, filter="bilinear"))
-    assert isinstance(e, parvo.TooLargeError) and e.arg == "map_x", e
+    assert isinstance(e, parvo.TooLargeError) and str(e).startswith("map_x"), e
     assert peak < 1 << 20, peak
 
 
 def test_render_size_is_refused_before_any_buffer():
+    scene = parvo.scenes.plane()
     for w, h in [(1 << 21, 4), (9000, 9000)]:
-        e, peak = traced_peak(lambda: parvo.render("plane", width=w, height=h))
+        e, peak = traced_peak(lambda: parvo.render(scene, w, h))
         assert isinstance(e, ValueError) and ("width" in str(e) or "height" in str(e)), e
         assert peak < 1 << 20, peak
 

@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# Run the fuzz targets: fuzz/run.sh [--seconds N | --runs N] [--jobs N] [TARGET...]
+#   --seconds N   run each target for N seconds (default 60)
+#   --runs N      run each target for N executions instead
+# Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz --locked`).
+# Every target starts from its seeds (fuzz/seeds/<target>, ours) plus the real
+# assets in ../shared/assets where they exist (copied into the working corpus,
+# never into the repo), and stops at the first failure, which it leaves in
+# fuzz/artifacts/<target>/. The summary per target goes to fuzz/logs/summary.tsv.
+set -euo pipefail
+cd "$(dirname "$0")"
+SECONDS_EACH=60
+RUNS=""
+TARGETS=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds) SECONDS_EACH="$2"; shift 2 ;;
+    --runs) RUNS="$2"; shift 2 ;;
+    -h|--help) sed -n 2,10p "$0"; exit 0 ;;
+    *) TARGETS+=("$1"); shift ;;
+  esac
+done
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(image obj gltf glb x3d sampler warp)
+
+# The stated ceilings (docs/fuzzing.md): 2 GiB resident, no single case over
+# 10 s, at most 1 GiB in one allocation.
+COMMON=(-rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 -print_final_stats=1)
+ASSETS=../../shared/assets
+mkdir -p logs corpus
+
+seed_assets() {  # the real assets, as one case per file set, into corpus/$1
+  local t=$1 c=corpus/$1
+  [ -d "$ASSETS" ] || return 0
+  case "$t" in
+    image) find "$ASSETS" -iname '*.png' -size -300k -exec cp -n {} "$c/" \; ;;
+    gltf) for g in "$ASSETS"/gltf/2.0/*/glTF/*.gltf; do
+            local d; d=$(dirname "$g"); local bin; bin=$(ls "$d"/*.bin 2>/dev/null | head -1)
+            local img; img=$(find "$d" -iname '*.png' -size -300k | head -1)
+            { cat "$g"; printf '\0'; [ -n "$bin" ] && head -c 65536 "$bin"; printf '\0'; [ -n "$img" ] && cat "$img"; } \
+              > "$c/asset-$(basename "$g" .gltf)"
+          done ;;
+    obj) [ -f "$ASSETS/sponza/sponza.mtl" ] && { head -c 20000 "$ASSETS/sponza/sponza.obj"; printf 'mtllib m.mtl\n\0'; cat "$ASSETS/sponza/sponza.mtl"; } > "$c/asset-sponza" ;;
+    *) ;;
+  esac
+}
+
+printf 'target\texecs\tcov\tft\tpeak_rss_mb\tslowest_s\tresult\n' > logs/summary.tsv
+rc=0
+for t in "${TARGETS[@]}"; do
+  mkdir -p "corpus/$t" "artifacts/$t"
+  cp -n seeds/"$t"/* "corpus/$t/" 2>/dev/null || true
+  seed_assets "$t"
+  extra=()
+  case "$t" in
+    obj) extra=(-dict=dict/obj.dict -max_len=65536) ;;
+    gltf) extra=(-dict=dict/gltf.dict -max_len=131072) ;;
+    glb) extra=(-dict=dict/gltf.dict -max_len=131072) ;;
+    x3d) extra=(-dict=dict/x3d.dict -max_len=65536) ;;
+    image) extra=(-max_len=262144) ;;
+    *) extra=(-max_len=8192) ;;
+  esac
+  if [ -n "$RUNS" ]; then limit=(-runs="$RUNS"); else limit=(-max_total_time="$SECONDS_EACH"); fi
+  echo "== fuzz $t: ${limit[*]}"
+  set +e
+  cargo +nightly fuzz run --release "$t" "corpus/$t" -- "${COMMON[@]}" "${extra[@]}" "${limit[@]}" \
+    -artifact_prefix="artifacts/$t/" > "logs/$t.log" 2>&1
+  r=$?
+  set -e
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9.]*' "logs/$t.log" | awk '{print $2}' | tail -1)
+  rss=$(grep -o 'stat::peak_rss_mb: *[0-9.]*' "logs/$t.log" | awk '{print $2}' | tail -1)
+  slow=$(grep -o 'stat::slowest_unit_time_sec: *[0-9.]*' "logs/$t.log" | awk '{print $2}' | tail -1)
+  last=$(grep -E '^#[0-9]+' "logs/$t.log" | tail -1)
+  cov=$(echo "$last" | grep -o 'cov: [0-9]*' | awk '{print $2}')
+  ft=$(echo "$last" | grep -o 'ft: [0-9]*' | awk '{print $2}')
+  res=ok; [ $r -eq 0 ] || { res="FAIL (rc $r, see fuzz/logs/$t.log)"; rc=1; }
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$t" "${execs:-?}" "${cov:-?}" "${ft:-?}" "${rss:-?}" "${slow:-?}" "$res" | tee -a logs/summary.tsv
+done
+exit $rc
