@@ -1,5 +1,5 @@
 """`parvo` command: the Rust CLI (render, compare, mips, ...), plus
-`parvo lecture`, which is Python (parvo.lecture)."""
+`parvo lecture` and `parvo lab`, which are Python (parvo.lecture, parvo.lab)."""
 import sys
 from typing import List, Optional
 
@@ -9,10 +9,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     if args and args[0] == "lecture":
         from .lecture.cli import main as lecture_main
         return lecture_main(args[1:])
+    if args and args[0] == "lab":
+        from .lab.cli import main as lab_main
+        return lab_main(args[1:])
     from . import _parvo
     rc = int(_parvo.cli_main(["parvo", *args]))
     if args and args[0] in ("-h", "--help", "help") and len(args) == 1:
-        print("\nAlso: parvo lecture --out DIR   every figure of the lecture, recomputed (parvo lecture --help)")
+        print("\nAlso: parvo lecture --out DIR   every figure of the lecture, recomputed (parvo lecture --help)"
+              "\n      parvo lab [SCENE]         a live page: filters side by side, any pixel's footprint (parvo lab --help)")
     return rc
 
 
