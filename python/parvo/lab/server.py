@@ -14,6 +14,7 @@ import asyncio
 import json
 import math
 import struct
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -61,9 +62,17 @@ class Lane:
         if self.pending >= self.limit:
             raise LabError(None, f"busy: {self.pending} {self.name} jobs queued (the limit); try again", status=429)
         self.pending += 1
+        cancelled = threading.Event()
+
+        def job() -> T:
+            if cancelled.is_set():  # its client left while it waited: skip it
+                raise asyncio.CancelledError()
+            return fn(*args)
         try:
-            # Cancelling this await (a client gone) cancels a job that has not started.
-            return await asyncio.get_running_loop().run_in_executor(self.pool, fn, *args)
+            return await asyncio.get_running_loop().run_in_executor(self.pool, job)
+        except asyncio.CancelledError:
+            cancelled.set()
+            raise
         finally:
             self.pending -= 1
 
@@ -87,6 +96,7 @@ async def unless_gone(request: Request, work: Awaitable[T]) -> T:
     if task.done():
         return task.result()
     task.cancel()
+    await asyncio.wait({task})  # the lane marks the job cancelled before anyone can free a worker for it
     raise ClientGone()
 
 
@@ -123,7 +133,12 @@ class Lab:
             for p in sorted(static.iterdir()) if p.is_file() and p.suffix in _MEDIA}
 
     def view(self, q: Any, extra: Tuple[str, ...] = ()) -> View:
-        return parse_view(q, scenes=self.engine.scenes.names, default_scene=self.engine.scenes.default, extra=extra)
+        if hasattr(q, "getlist"):  # Starlette's QueryParams: keep repeats visible, parse_view refuses them
+            q = {k: (q.getlist(k) if len(q.getlist(k)) > 1 else q[k]) for k in q.keys()}
+        v = parse_view(q, scenes=self.engine.scenes.names, default_scene=self.engine.scenes.default, extra=extra)
+        if v.texture is not None:
+            self.engine.scenes.upload(v.texture)  # a 404 naming `texture` now, not after queueing
+        return v
 
     async def job(self, lane: Lane, fn: Callable[..., T], *args: Any) -> T:
         """Run ``fn`` on ``lane``; parvo's argument errors become 400s."""
