@@ -118,6 +118,31 @@ def run(cmd: str, tmp: Path) -> subprocess.CompletedProcess:
     return r
 
 
+def serve(cmd: str, tmp: Path) -> dict:
+    """A `parvo lab` command: started without a browser on a free port, asked for
+    its info and a small frame over HTTP, stopped. Returns what it answered."""
+    pytest.importorskip("starlette")
+    from urllib.request import urlopen
+    args = adapt(cmd, tmp)
+    args += [a for a in ("--no-browser",) if a not in args]
+    if "--port" not in args:
+        args += ["--port", "0"]
+    p = subprocess.Popen(parvo_cmd() + args, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+        m = re.fullmatch(r"parvo lab: (http://127\.0\.0\.1:\d+/)\n", line)
+        assert m, f"parvo {shlex.join(args)} printed {line!r}; stderr: {p.stderr.read()[-2000:] if p.poll() is not None else ''}"
+        with urlopen(m.group(1) + "api/info", timeout=60) as r:
+            info = json.loads(r.read())
+        with urlopen(m.group(1) + "api/frame?width=160&height=90", timeout=60) as r:
+            frame = r.read()
+        (tmp / "frame.png").write_bytes(frame)
+        return {"info": info, "frame": tmp / "frame.png"}
+    finally:
+        p.terminate()
+        p.wait(10)
+
+
 def png(path: Path, size: Tuple[int, int] = None) -> np.ndarray:
     """Decode ``path``; check its size (width, height) and that it is a picture, not a blank."""
     assert path.is_file(), f"{path} was not written"
@@ -278,7 +303,19 @@ def check_lecture_only(r, tmp):
     _check_figure_images(d, figs)
 
 
+def check_lab(r, tmp):
+    assert r["info"]["default_scene"] == "plane"
+    png(r["frame"], (160, 90))
+
+
+def check_lab_sponza(r, tmp):
+    assert r["info"]["default_scene"] == "sponza.obj" and r["info"]["scene"]["textures"] > 0
+    png(r["frame"], (160, 90))
+
+
 CHECKS: Dict[str, Callable] = {
+    "parvo lab": check_lab,
+    "parvo lab ../shared/assets/sponza/sponza.obj": check_lab_sponza,
     "parvo --version": check_version,
     "parvo info IMAGE": check_info,
     "parvo mips IMAGE --out DIR": check_mips,
@@ -316,7 +353,7 @@ def test_readme_command(cmd, tmp_path):
     if cmd.startswith("parvo lecture"):
         pytest.importorskip("matplotlib")
     check = check_for(cmd)
-    r = run(cmd, tmp_path)
+    r = serve(cmd, tmp_path) if cmd.startswith("parvo lab") else run(cmd, tmp_path)
     check(r, tmp_path)
 
 
@@ -362,7 +399,7 @@ def test_python_scene_file_snippet(monkeypatch):
 # ---------------------------------------------------------------- the documents themselves
 
 
-DOCS = [README, REPO / "docs" / "ARCHITECTURE.md", REPO / "docs" / "conventions.md",
+DOCS = [README, REPO / "docs" / "ARCHITECTURE.md", REPO / "docs" / "conventions.md", REPO / "docs" / "lab.md",
         REPO / "docs" / "vocabulary.md", REPO / "bench" / "README.md", REPO / "bench" / "results" / "notes.md"]
 
 

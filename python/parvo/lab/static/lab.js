@@ -10,9 +10,10 @@
     width: 640, height: 360, interactive: 1, right: null, split: 0.5, psnr: true,
     cam: null, moving: false, keys: new Set(), drag: null, pinned: null, hoverAt: null, pixelBusy: false,
     pixelNext: null, insetLevel: null, lastPixel: null, stopAt: null,
-    stats: { frames: 0, still: 0, times: [], lastFormat: null, lastId: 0, stopToLossless: [], lastHeader: null },
+    stats: { frames: 0, still: 0, times: [], lastFormat: null, lastId: 0, stopToLossless: [], lastHeader: null,
+             log: [] },
   };
-  window.parvoLab = S;
+  window.parvoLab = S;  // for scripts and tests: the state, the frame statistics, frameParams
 
   // ------------------------------------------------------------ camera: eye + yaw/pitch, y up
   const deg = Math.PI / 180;
@@ -117,6 +118,8 @@
     const now = performance.now(), st = S.stats;
     st.frames += 1; st.lastFormat = h.parts[0].format; st.lastId = h.id; st.lastHeader = h;
     st.times.push(now);
+    st.log.push([h.id, h.parts[0].format, h.moving, now]);
+    if (st.log.length > 2000) st.log.shift();
     while (st.times.length && now - st.times[0] > 1000) st.times.shift();
     if (!h.moving) {
       st.still += 1;
@@ -172,13 +175,18 @@
       const p = { ...frameParams(false), x, y };
       if (side === "right") p.filter = S.right;
       const r = await fetch(`/api/pixel?${query(p)}`);
-      const d = await r.json();
+      const d = await json(r);
       if (!r.ok) showError(d);
       else { S.lastPixel = d; showPixel(d, side); }
     } finally {
       S.pixelBusy = false;
       if (S.pixelNext) { const n = S.pixelNext; S.pixelNext = null; pixel(...n); }
     }
+  }
+  // an API answer: JSON, or (a server fault, a proxy) text that becomes an error to show
+  async function json(r) {
+    const t = await r.text();
+    try { return JSON.parse(t); } catch (e) { return { error: `HTTP ${r.status}: ${t.slice(0, 200)}` }; }
   }
   const num = (x) => (x === null || x === undefined ? "—" : typeof x === "number" ? +x.toPrecision(6) : x);
   const vec = (a) => (a ? `(${a.map(num).join(", ")})` : "—");
@@ -390,7 +398,7 @@
       const f = $("upload").files[0];
       if (!f) return;
       const r = await fetch("/api/texture", { method: "POST", body: f, headers: { "Content-Type": f.type || "application/octet-stream" } });
-      const d = await r.json();
+      const d = await json(r);
       if (!r.ok) { showError(d); return; }
       S.params.texture = d.texture;
       changed();
@@ -402,6 +410,8 @@
     send(false);
     if (S.pinned) pixel(S.pinned.x, S.pinned.y, S.pinned.side);
   }
+
+  S.frameParams = frameParams;
 
   // ------------------------------------------------------------ start
   function fill(id, names, value) {
