@@ -356,17 +356,24 @@ def test_ws_two_in_flight_and_the_newest_view_wins(client):
         for i in (1, 2):
             ws.send_text(view(i, moving=True))
             assert frame_message(ws.receive_bytes())[0]["id"] == i
-        for i in (3, 4, 5):  # two frames unacknowledged: these wait, and only the newest is kept
+        # two frames unacknowledged: view 3 is rendered ahead and waits; of 4 and 5 only the newest is kept
+        ws.send_text(view(3, moving=True))
+        time.sleep(0.5)
+        for i in (4, 5):
             ws.send_text(view(i, moving=True, params={"lod_bias": str(i)}))
         time.sleep(0.5)
         ws.send_text(json.dumps({"type": "probe"}))  # answered at once with an error
         m = json.loads(ws.receive_text())  # ... which comes before any frame: none was sent
         assert m["type"] == "error" and m["param"] == "type"
         ws.send_text(json.dumps({"type": "ack", "id": 1}))
-        assert frame_message(ws.receive_bytes())[0]["id"] == 5
-        ws.send_text(json.dumps({"type": "ack", "id": 2}))
+        assert frame_message(ws.receive_bytes())[0]["id"] == 3
         ws.send_text(json.dumps({"type": "probe"}))
-        assert json.loads(ws.receive_text())["type"] == "error"  # views 3 and 4 were dropped
+        assert json.loads(ws.receive_text())["type"] == "error"  # still two in flight: 5 waits
+        ws.send_text(json.dumps({"type": "ack", "id": 2}))
+        assert frame_message(ws.receive_bytes())[0]["id"] == 5
+        ws.send_text(json.dumps({"type": "ack", "id": 3}))
+        ws.send_text(json.dumps({"type": "probe"}))
+        assert json.loads(ws.receive_text())["type"] == "error"  # view 4 was dropped, never rendered
 
 
 def test_ws_bad_messages_name_the_parameter(client):

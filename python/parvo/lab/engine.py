@@ -62,12 +62,16 @@ class _Lru(Generic[K, V]):
 
 @dataclass
 class Frame:
-    """One rendered frame: linear RGB, its 8-bit sRGB codes, what the render reported."""
+    """One rendered frame: linear RGB and what the render reported."""
 
     linear: npt.NDArray[np.float32]
-    rgb8: npt.NDArray[np.uint8]
     render_ms: float
     stats: Dict[str, Any]
+
+    def encoded(self, fmt: str, quality: int = 85) -> bytes:
+        """The frame's sRGB codes as ``fmt`` (png, jpeg). Separate from the render
+        so that a frame is encoded on another thread while the next one renders."""
+        return encode(parvo.to_srgb8(self.linear), fmt, quality)
 
 
 def _scene_bounds(scene: parvo.Scene) -> Optional[Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]]:
@@ -220,7 +224,7 @@ class Engine:
         if filter == REFERENCE:
             t0 = time.perf_counter()
             ref = self.reference(v)
-            return Frame(ref, parvo.to_srgb8(ref), (time.perf_counter() - t0) * 1e3, {"spp": self.reference_spp})
+            return Frame(ref, (time.perf_counter() - t0) * 1e3, {"spp": self.reference_spp})
         scene = self.scenes.variant(v)
         cam = self.scenes.camera(v)
         t0 = time.perf_counter()
@@ -230,11 +234,7 @@ class Engine:
                                  stats=True)
         ms = (time.perf_counter() - t0) * 1e3
         stats = {k: info[k] for k in ("covered", "texel_reads_per_pixel", "lerps_per_sample") if k in info}
-        return Frame(img, parvo.to_srgb8(img), ms, stats)
-
-    def encoded(self, v: View, *, filter: Optional[str] = None) -> Tuple[bytes, Frame]:
-        f = self.frame(v, filter=filter)
-        return encode(f.rgb8, v.format, v.quality), f
+        return Frame(img, ms, stats)
 
     def reference(self, v: View) -> npt.NDArray[np.float32]:
         """The supersampled reference of the view (``reference_spp`` samples per pixel, texture mode)."""

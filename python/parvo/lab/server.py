@@ -22,7 +22,7 @@ from typing import Any, Awaitable, Callable, Dict, List, Optional, Tuple, TypeVa
 
 import parvo
 
-from .encode import MEDIA_TYPES, encode
+from .encode import MEDIA_TYPES
 from .engine import MAX_TEXEL_BLOCK, MAX_UPLOAD_BYTES, Engine, Frame
 from .params import FRAME_PARAMS, REFERENCE, LabError, View, extra_int, parse_view
 
@@ -177,7 +177,7 @@ class Lab:
     async def frame(self, request: Request) -> Response:
         v = self.view(request.query_params)
         f = await unless_gone(request, self.job(self.renders, self.engine.frame, v))
-        data = await self.encoders.run(encode, f.rgb8, v.format, v.quality)
+        data = await self.encoders.run(f.encoded, v.format, v.quality)
         return Response(data, media_type=MEDIA_TYPES[v.format], headers={
             "Cache-Control": "no-store", "X-Render-Ms": f"{f.render_ms:.2f}",
             "X-Texel-Reads-Per-Pixel": f"{float(f.stats.get('texel_reads_per_pixel', 0.0)):.3f}"})
@@ -237,14 +237,16 @@ def _num(x: float) -> Any:
 
 
 class _Stream:
-    """One WebSocket client: the latest view wins, at most MAX_IN_FLIGHT frames unacknowledged."""
+    """One WebSocket client: the latest view wins, at most MAX_IN_FLIGHT frames
+    unacknowledged, and one more rendered ahead, waiting for room."""
 
     def __init__(self, lab: Lab, ws: WebSocket) -> None:
         self.lab = lab
         self.ws = ws
         self.latest: Optional[Dict[str, Any]] = None
         self.in_flight = 0
-        self.wake = asyncio.Event()
+        self.wake = asyncio.Event()  # a view came
+        self.credit = asyncio.Event()  # an ack came
 
     async def run(self) -> None:
         sender = asyncio.ensure_future(self._send_loop())
@@ -271,12 +273,12 @@ class _Stream:
             return
         if m.get("type") == "ack":
             self.in_flight = max(0, self.in_flight - 1)
+            self.credit.set()
         elif m.get("type") == "view":
             self.latest = m  # an older view not yet rendered is dropped: nobody will see it
+            self.wake.set()
         else:
             self._post_error(m.get("id"), LabError("type", f"unknown message type {m.get('type')!r}; accepted: view, ack"))
-            return
-        self.wake.set()
 
     def _post_error(self, mid: Any, e: LabError) -> None:
         asyncio.ensure_future(self._send_text({"type": "error", "id": mid, **e.body()}))
@@ -291,7 +293,7 @@ class _Stream:
         while True:
             await self.wake.wait()
             self.wake.clear()
-            if self.latest is None or self.in_flight >= MAX_IN_FLIGHT:
+            if self.latest is None:
                 continue
             m, self.latest = self.latest, None
             try:
@@ -321,7 +323,7 @@ class _Stream:
         for side, filt in sides:
             f = await self.lab.job(self.lab.renders, self.lab.engine.frame, v, filt) if filt else \
                 await self.lab.job(self.lab.renders, self.lab.engine.frame, v)
-            data = await self.lab.encoders.run(encode, f.rgb8, v.format, v.quality)
+            data = await self.lab.encoders.run(f.encoded, v.format, v.quality)
             frames.append(f)
             blobs.append(data)
             parts.append({"side": side, "filter": filt or v.filter, "format": v.format, "bytes": len(data),
@@ -329,6 +331,11 @@ class _Stream:
         header = {"type": "frame", "id": m.get("id"), "moving": moving, "width": v.width, "height": v.height,
                   "parts": parts, "server_ms": round((time.perf_counter() - t0) * 1e3, 2)}
         hb = json.dumps(header).encode()
+        # Rendered while the client still showed older frames (one frame ahead at
+        # most: this loop renders nothing else meanwhile); sent once it has room.
+        while self.in_flight >= MAX_IN_FLIGHT:
+            self.credit.clear()
+            await self.credit.wait()
         self.in_flight += 1
         try:
             await self.ws.send_bytes(struct.pack(">I", len(hb)) + hb + b"".join(blobs))
