@@ -11,6 +11,8 @@ import threading
 import webbrowser
 from typing import List, Optional, Sequence
 
+from .._args import int_in
+
 EPILOG = """examples:
   parvo lab                                        # the built-in plane, page opened in the browser
   parvo lab ../shared/assets/sponza/sponza.obj --no-browser
@@ -19,26 +21,6 @@ EPILOG = """examples:
 The page: drag to look around, wheel or W/S to move, A/D sideways, Q/E down/up
 (Shift: faster). The HTTP API and the WebSocket protocol: docs/lab.md.
 """
-
-
-def _port(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number 0..65535, got {text!r}") from None
-    if not 0 <= n <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number 0..65535, got {n}")
-    return n
-
-
-def _positive(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {n}")
-    return n
 
 
 def parser() -> argparse.ArgumentParser:
@@ -51,13 +33,13 @@ def parser() -> argparse.ArgumentParser:
                         "(.obj, .gltf, .glb, .x3d); default plane")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1: this machine only)")
-    p.add_argument("--port", type=_port, default=8737, help="port (default 8737; 0: any free port)")
+    p.add_argument("--port", type=int_in(0, 65535, "(a port number)"), default=8737, help="port (default 8737; 0: any free port)")
     p.add_argument("--no-browser", action="store_true", help="do not open the page in a browser")
     p.add_argument("--allow-outside", action="store_true",
                    help="let the scene file's texture paths leave its folder (as parvo render --allow-outside)")
-    p.add_argument("--reference-spp", type=_positive, default=16, metavar="N",
+    p.add_argument("--reference-spp", type=int_in(1, 65536, "samples per pixel"), default=16, metavar="N",
                    help="samples per pixel of the supersampled reference (default 16)")
-    p.add_argument("--queue", type=_positive, default=64, metavar="N",
+    p.add_argument("--queue", type=int_in(1, 1 << 20, "renders"), default=64, metavar="N",
                    help="renders waiting at most; more get 429 (default 64)")
     return p
 

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import List, Optional, Sequence, Tuple
 
+from .._args import int_in
 from ._common import LANGS, LectureError, Options
 
 EPILOG = """figures (the lecture's order):
@@ -65,14 +66,7 @@ def _pixel(text: str) -> Tuple[int, int]:
     return x, y
 
 
-def _spp(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if not 16 <= n <= 65536:
-        raise argparse.ArgumentTypeError(f"expected 16..65536 samples per pixel, got {n}")
-    return n
+_spp = int_in(16, 65536, "samples per pixel")
 
 
 def _file(what: str):  # type: ignore[no-untyped-def]
