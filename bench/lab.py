@@ -63,7 +63,9 @@ def moving_fps(page, seconds):
     page.wait_for_function(STILL, timeout=60_000)
     moving = [e for e in log if e[2] and t0 <= e[3] <= t1]
     fmts = sorted({e[1] for e in moving})
-    return len(moving) / ((t1 - t0) / 1000.0), fmts
+    dec = statistics.median(e[4] for e in moving) if moving else float("nan")
+    srv = statistics.median(e[5] for e in moving) if moving else float("nan")
+    return len(moving) / ((t1 - t0) / 1000.0), fmts, dec, srv
 
 
 def stop_to_lossless(page, repeats):
@@ -93,6 +95,38 @@ def pixel_latency(url, params, n, width, height):
     return out
 
 
+def screenshots(ctx, url, out):
+    """The page with the hover inset on a grazing floor pixel (aniso, ewa) and a split view."""
+    out.mkdir(parents=True, exist_ok=True)
+    page = ctx.new_page()
+    taken = []
+    for filt, right in (("aniso", None), ("ewa", None), ("trilinear", "reference")):
+        q = {"filter": filt, "width": 960, "height": 540}
+        if right:
+            q["right"] = right
+        page.goto(url + "?" + urlencode(q))
+        page.wait_for_function(STILL, timeout=120_000)
+        if right:
+            page.wait_for_function("() => document.getElementById('label-right').dataset.psnr !== ''",
+                                   timeout=120_000)
+        box = page.locator("#left").bounding_box()
+        # a floor pixel far off, where the footprint is long and thin
+        x, y = 620, 300
+        page.mouse.move(box["x"] + (x + 0.5) * box["width"] / 960, box["y"] + (y + 0.5) * box["height"] / 540)
+        page.mouse.down()
+        page.mouse.up()  # a click pins it
+        page.wait_for_function(f"() => window.parvoLab.lastPixel && window.parvoLab.lastPixel.x === {x}",
+                               timeout=60_000)
+        page.wait_for_function("() => document.getElementById('inset-canvas').dataset.level !== undefined",
+                               timeout=60_000)
+        page.wait_for_timeout(500)
+        name = f"hover_{filt}.png" if not right else f"split_{filt}_{right}.png"
+        page.screenshot(path=str(out / name), full_page=True)
+        taken.append(name)
+    page.close()
+    return taken
+
+
 def other_builds():
     """Compilers running on the machine (others' builds share the CPU), by process name."""
     try:
@@ -107,6 +141,7 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=5.0, help="seconds of moving per case (default 5)")
     ap.add_argument("--sponza", default=str(HERE.parent.parent / "shared" / "assets" / "sponza" / "sponza.obj"))
     ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--shots-only", action="store_true", help="only the screenshots (into OUT/lab/)")
     a = ap.parse_args()
     why = lab_browser.browser_missing()
     if why:
@@ -117,6 +152,10 @@ def main() -> int:
         scenes.append(("sponza", a.sponza, camera_string(parvo.scenes.SPONZA_VIEW)))
     else:
         print(f"bench/lab.py: no Sponza at {a.sponza}; plane only", file=sys.stderr)
+    if a.shots_only:
+        with lab_browser.chromium(1700, 1100) as ctx, lab_browser.lab_server(["plane"]) as url:
+            print(screenshots(ctx, url, Path(a.out) / "lab"))
+        return 0
     load_before = os.getloadavg()
     builds_seen = set(other_builds())
     rows, stops, pixels = [], {}, {}
@@ -132,13 +171,24 @@ def main() -> int:
                             q["camera"] = cam
                         page.goto(url + "?" + urlencode(q))
                         page.wait_for_function(STILL, timeout=120_000)
-                        fps, fmts = moving_fps(page, a.seconds)
+                        fps, fmts, dec, srv = moving_fps(page, a.seconds)
                         builds_seen |= set(other_builds())
                         target = TARGETS.get((key, filt, size))
                         rows.append({"scene": key, "filter": filt, "size": size, "fps": fps, "formats": fmts,
+                                     "decode_draw_ms_median": dec, "server_ms_median": srv,
                                      "target_fps": target, "met": None if target is None else fps >= target})
-                        print(f"{key:7s} {filt:9s} {size:9s} {fps:6.1f} fps moving {fmts}"
-                              + (f"  (target {target:.0f})" if target else ""), flush=True)
+                        print(f"{key:7s} {filt:9s} {size:9s} {fps:6.1f} fps moving {fmts}, server {srv:.0f} ms, "
+                              f"browser decode+draw {dec:.0f} ms" + (f"  (target {target:.0f})" if target else ""),
+                              flush=True)
+                        if size == "1280x720" and filt == "trilinear":
+                            page.goto(url + "?" + urlencode({**q, "interactive": "0.5"}))
+                            page.wait_for_function(STILL, timeout=120_000)
+                            fps2, _, _, _ = moving_fps(page, a.seconds)
+                            rows.append({"scene": key, "filter": filt, "size": size, "moving_size": "640x360",
+                                         "fps": fps2, "target_fps": None, "met": None})
+                            print(f"{key:7s} {filt:9s} {size:9s} {fps2:6.1f} fps moving at 1/2 resolution", flush=True)
+                            page.goto(url + "?" + urlencode(q))
+                            page.wait_for_function(STILL, timeout=120_000)
                         if filt == "trilinear":
                             st = stop_to_lossless(page, 8)
                             stops[f"{key} {size}"] = st
@@ -151,6 +201,9 @@ def main() -> int:
                     pixels[f"{key} {pw}x{ph} {params['filter']}"] = lat
                     print(f"        /api/pixel: p50 {pct(lat, 50):.1f} ms, p95 {pct(lat, 95):.1f} ms", flush=True)
                 page.close()
+        if hasattr(parvo.Texture, "explain"):
+            with lab_browser.lab_server(["plane"]) as url:
+                print("screenshots:", screenshots(ctx, url, Path(a.out) / "lab"), flush=True)
     doc = {
         "date": datetime.date.today().isoformat(), "cpu": cpu_model(), "cpu_flags": cpu_flags(),
         "cores": os.cpu_count(), "python": platform.python_version(), "parvo": parvo.__version__,

@@ -103,6 +103,7 @@
     }
   }
   async function onFrame(buf) {
+    const t0 = performance.now();
     const n = new DataView(buf).getUint32(0);
     const h = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 4, n)));
     let off = 4 + n;
@@ -118,7 +119,7 @@
     const now = performance.now(), st = S.stats;
     st.frames += 1; st.lastFormat = h.parts[0].format; st.lastId = h.id; st.lastHeader = h;
     st.times.push(now);
-    st.log.push([h.id, h.parts[0].format, h.moving, now]);
+    st.log.push([h.id, h.parts[0].format, h.moving, now, now - t0, h.server_ms]);  // decode + draw ms, server ms
     if (st.log.length > 2000) st.log.shift();
     while (st.times.length && now - st.times[0] > 1000) st.times.shift();
     if (!h.moving) {
