@@ -25,6 +25,7 @@ import parvo
 
 starlette = pytest.importorskip("starlette")
 httpx = pytest.importorskip("httpx2")
+import starlette.websockets  # noqa: E402
 from starlette.testclient import TestClient  # noqa: E402
 
 from parvo.lab import server as lab_server  # noqa: E402
@@ -468,3 +469,23 @@ def test_cli_errors(args, rc, msg):
 def test_help_mentions_lab():
     r = subprocess.run([sys.executable, "-m", "parvo", "--help"], capture_output=True, text=True, timeout=60)
     assert "parvo lab" in r.stdout
+
+
+def test_other_hosts_and_origins_are_refused(engine):
+    # TestClient names itself "testserver" (its WebSockets always do)
+    app = lab_server.create_app(engine, allowed_hosts=["testserver", "127.0.0.1:8737"])
+    with TestClient(app) as c:
+        assert c.get("/api/info").status_code == 200
+        assert c.get("/api/info", headers={"host": "127.0.0.1:8737"}).status_code == 200
+        r = c.get("/api/info", headers={"host": "evil.example:8737"})  # DNS rebinding
+        assert r.status_code == 400 and r.json()["param"] == "host"
+        r = c.post("/api/texture", content=b"x", headers={"origin": "http://evil.example"})
+        assert r.status_code == 403 and r.json()["param"] == "origin"
+        r = c.post("/api/texture", content=b"x", headers={"origin": "http://testserver"})
+        assert r.status_code == 400 and r.json()["param"] == "body"  # same origin: on to the body check
+        with pytest.raises(starlette.websockets.WebSocketDisconnect):
+            with c.websocket_connect("/api/ws", headers={"origin": "http://evil.example"}) as ws:
+                ws.receive_text()
+        with c.websocket_connect("/api/ws", headers={"origin": "http://testserver"}) as ws:
+            ws.send_text(view(1))
+            assert frame_message(ws.receive_bytes())[0]["id"] == 1

@@ -76,7 +76,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (parvo.ParvoError, OSError, ValueError) as e:
         print(f"parvo lab: error: {e}", file=sys.stderr)
         return 1
-    app = create_app(Engine(scenes, reference_spp=a.reference_spp), queue=a.queue)
     family = socket.AF_INET6 if ":" in a.host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -89,8 +88,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     sock.listen(128)
     port = int(sock.getsockname()[1])
     url = _url(a.host, port)
-    if not _is_loopback(a.host):
+    allowed = None
+    if _is_loopback(a.host):
+        # only this machine's names for itself: a rebinding DNS name gets 400
+        allowed = [f"{h}:{port}" for h in ("127.0.0.1", "localhost", "[::1]", _url(a.host, port)[7:-1].rsplit(":", 1)[0])]
+    else:
         print(f"parvo lab: listening on {a.host}: the page and its API are open to the network", file=sys.stderr)
+    app = create_app(Engine(scenes, reference_spp=a.reference_spp), queue=a.queue, allowed_hosts=allowed)
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", ws="websockets-sansio", lifespan="off"))
 
     async def serve() -> None:

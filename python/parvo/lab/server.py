@@ -18,7 +18,7 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Awaitable, Callable, Dict, List, Optional, Tuple, TypeVar
+from typing import Any, Awaitable, Callable, Dict, List, Optional, Sequence, Tuple, TypeVar
 
 import parvo
 
@@ -28,6 +28,7 @@ from .params import FRAME_PARAMS, REFERENCE, LabError, View, extra_int, parse_vi
 
 from starlette.applications import Starlette
 from starlette.exceptions import HTTPException
+from starlette.middleware import Middleware
 from starlette.requests import Request
 from starlette.responses import JSONResponse, Response
 from starlette.routing import Route, WebSocketRoute
@@ -354,8 +355,42 @@ class _Stream:
                                    **d})
 
 
-def create_app(engine: Engine, *, queue: int = DEFAULT_QUEUE, static: Path = STATIC) -> Starlette:
-    """The Starlette application serving ``engine``."""
+class _Guard:
+    """Refuses requests for another host name (``allowed_hosts``: a page on a
+    rebinding DNS name cannot read a loopback server) and cross-origin
+    WebSockets and uploads (another site's page in the same browser cannot
+    drive the server). Answers are JSON naming ``host`` or ``origin``."""
+
+    def __init__(self, app: Any, allowed_hosts: Optional[Sequence[str]] = None) -> None:
+        self.app = app
+        self.allowed = None if allowed_hosts is None else {h.lower() for h in allowed_hosts}
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
+        host = headers.get("host", "").lower()
+        origin = headers.get("origin")
+        bad: Optional[LabError] = None
+        if self.allowed is not None and host not in self.allowed:
+            bad = LabError("host", f"{host!r} is not this server's name; accepted: {', '.join(sorted(self.allowed))}")
+        elif origin is not None and (scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD")) \
+                and origin.split("://", 1)[-1].lower() != host:
+            bad = LabError("origin", f"requests from {origin!r} are refused: not this page's origin", status=403)
+        if bad is None:
+            await self.app(scope, receive, send)
+            return
+        if scope["type"] == "websocket":
+            await send({"type": "websocket.close", "code": 1008, "reason": str(bad)[:120]})
+            return
+        await _error(bad)(scope, receive, send)
+
+
+def create_app(engine: Engine, *, queue: int = DEFAULT_QUEUE, static: Path = STATIC,
+               allowed_hosts: Optional[Sequence[str]] = None) -> Starlette:
+    """The Starlette application serving ``engine``; ``allowed_hosts``: the
+    Host headers accepted (``name:port``), None for any."""
     lab = Lab(engine, queue=queue, static=static)
 
     async def lab_error(request: Request, exc: Exception) -> Response:
@@ -378,6 +413,7 @@ def create_app(engine: Engine, *, queue: int = DEFAULT_QUEUE, static: Path = STA
         Route("/api/psnr", lab.psnr),
         Route("/api/texture", lab.upload, methods=["POST"]),
         WebSocketRoute("/api/ws", lab.stream),
-    ], exception_handlers={LabError: lab_error, ClientGone: gone, HTTPException: http_error})
+    ], exception_handlers={LabError: lab_error, ClientGone: gone, HTTPException: http_error},
+        middleware=[Middleware(_Guard, allowed_hosts=allowed_hosts)])
     app.state.lab = lab
     return app

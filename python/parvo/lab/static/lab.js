@@ -93,7 +93,13 @@
     ws.binaryType = "arraybuffer";
     ws.onopen = () => { S.ws = ws; status("connected"); send(false); };
     ws.onclose = () => { S.ws = null; status("disconnected; reconnecting…"); setTimeout(connect, 1000); };
-    ws.onmessage = (ev) => (typeof ev.data === "string" ? onText(JSON.parse(ev.data)) : onFrame(ev.data));
+    // One message at a time, in order: a frame's decode is asynchronous, and a later
+    // frame (or the PSNR of this one) must not be handled before it is drawn.
+    let chain = Promise.resolve();
+    ws.onmessage = (ev) => {
+      chain = chain.then(() => (typeof ev.data === "string" ? onText(JSON.parse(ev.data)) : onFrame(ev.data)))
+        .catch((e) => showError({ error: String(e) }));
+    };
   }
   function onText(m) {
     if (m.type === "error") showError(m);
