@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import ipaddress
 import socket
 import sys
 import threading
@@ -12,6 +11,7 @@ import webbrowser
 from typing import List, Optional, Sequence
 
 from .._args import int_in
+from .params import is_loopback
 
 EPILOG = """examples:
   parvo lab                                        # the built-in plane, page opened in the browser
@@ -49,13 +49,6 @@ def _url(host: str, port: int) -> str:
     return f"http://{h}:{port}/"
 
 
-def _is_loopback(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return host == "localhost"
-
-
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args_in: List[str] = list(sys.argv[1:] if argv is None else argv)
     a = parser().parse_args(args_in)  # exits with status 2 and a message on bad arguments
@@ -89,7 +82,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     port = int(sock.getsockname()[1])
     url = _url(a.host, port)
     allowed = None
-    if _is_loopback(a.host):
+    if is_loopback(a.host):
         # only this machine's names for itself: a rebinding DNS name gets 400
         allowed = [f"{h}:{port}" for h in ("127.0.0.1", "localhost", "[::1]", _url(a.host, port)[7:-1].rsplit(":", 1)[0])]
     else:

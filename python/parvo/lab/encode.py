@@ -10,8 +10,8 @@ import zlib
 import numpy as np
 import numpy.typing as npt
 
-#: zlib level of the PNG frames: 1 is the fastest that still compresses; on
-#: loopback the time to encode matters more than the bytes.
+#: zlib level of the PNG frames: 1, the fastest that compresses (stored frames,
+#: level 0, reached the page no sooner even on loopback: bench/results/lab.md).
 PNG_ZLIB_LEVEL = 1
 
 

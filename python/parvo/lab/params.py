@@ -8,6 +8,7 @@ parameter; the server turns it into a 4xx with a JSON body.
 
 from __future__ import annotations
 
+import ipaddress
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Dict, Mapping, Optional, Tuple
@@ -252,3 +253,13 @@ def camera_string(c: parvo.Camera) -> str:
     def v(a: Tuple[float, float, float]) -> str:
         return ",".join(repr(float(x)) for x in a)
     return f"eye={v(c.eye)} target={v(c.target)} up={v(c.up)} fov={c.fov!r} near={c.near!r}"
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address, or ``localhost``) is this machine's loopback."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
