@@ -81,6 +81,42 @@ def stop_to_lossless(page, repeats):
     return page.evaluate("window.parvoLab.stats.stopToLossless")
 
 
+def server_alone(scene, w, h, filt, cam, seconds):
+    """The same stream without a browser: a WebSocket client in this process that
+    acknowledges each frame at once and asks for the next view (the camera
+    turning); frames per second and the server's median ms per frame."""
+    import math
+    import struct
+    from starlette.testclient import TestClient
+    from parvo.lab import server
+    from parvo.lab.engine import Engine, Scenes
+    from parvo.lab.params import parse_camera
+    sc = Scenes(scene)
+    base = parse_camera(cam or "", sc.default_camera(sc.default, w, h))
+    d0 = [b - a for a, b in zip(base.eye, base.target)]
+    yaw0 = math.atan2(-d0[0], -d0[2])
+    with TestClient(server.create_app(Engine(sc))) as c, c.websocket_connect("/api/ws") as ws:
+        def send(i):
+            y = yaw0 + math.radians(0.3 * i)
+            n = math.hypot(d0[0], d0[2])
+            t = (base.eye[0] - n * math.sin(y), base.eye[1] + d0[1], base.eye[2] - n * math.cos(y))
+            cs = camera_string(base.replace(target=t))
+            ws.send_text(json.dumps({"type": "view", "id": i, "moving": True,
+                                     "params": {"width": w, "height": h, "filter": filt, "camera": cs}}))
+        send(0)
+        send(1)
+        i, srv = 2, []
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            d = ws.receive_bytes()
+            hd = json.loads(d[4:4 + struct.unpack(">I", d[:4])[0]])
+            srv.append(hd["server_ms"])
+            ws.send_text(json.dumps({"type": "ack", "id": hd["id"]}))
+            send(i)
+            i += 1
+        return len(srv) / (time.perf_counter() - t0), statistics.median(srv)
+
+
 def pixel_latency(url, params, n, width, height):
     import httpx2
     rng = random.Random(1)
@@ -172,14 +208,16 @@ def main() -> int:
                         page.goto(url + "?" + urlencode(q))
                         page.wait_for_function(STILL, timeout=120_000)
                         fps, fmts, dec, srv = moving_fps(page, a.seconds)
+                        alone, alone_ms = server_alone(arg, w, h, filt, cam, a.seconds)
                         builds_seen |= set(other_builds())
                         target = TARGETS.get((key, filt, size))
                         rows.append({"scene": key, "filter": filt, "size": size, "fps": fps, "formats": fmts,
                                      "decode_draw_ms_median": dec, "server_ms_median": srv,
+                                     "server_alone_fps": alone, "server_alone_ms_median": alone_ms,
                                      "target_fps": target, "met": None if target is None else fps >= target})
                         print(f"{key:7s} {filt:9s} {size:9s} {fps:6.1f} fps moving {fmts}, server {srv:.0f} ms, "
-                              f"browser decode+draw {dec:.0f} ms" + (f"  (target {target:.0f})" if target else ""),
-                              flush=True)
+                              f"browser decode+draw {dec:.0f} ms; no browser: {alone:.1f} fps, {alone_ms:.0f} ms"
+                              + (f"  (target {target:.0f})" if target else ""), flush=True)
                         if size == "1280x720" and filt == "trilinear":
                             page.goto(url + "?" + urlencode({**q, "interactive": "0.5"}))
                             page.wait_for_function(STILL, timeout=120_000)
