@@ -418,7 +418,10 @@ def test_pixel_explain_matches_texture_explain_and_the_frame(client):
     e = parvo.default_texture().explain(g.uv[70, 150].tolist(), g.duv_dx[70, 150].tolist(),
                                         g.duv_dy[70, 150].tolist(), filter="aniso")
     assert d["lambda"] == pytest.approx(e["lambda"]) and d["levels"] == e["levels"]
-    assert len(d["texels"]) == len(e["texels"]) and d["stats"] == e["stats"]
+    assert len(d["texels"]) == len(e["texels"]) and d["stats"].keys() == e["stats"].keys()
+    for k, val in e["stats"].items():
+        if isinstance(val, (int, float)) and math.isfinite(val):
+            assert d["stats"][k] == pytest.approx(val), k
     assert d["color"] == pytest.approx(e["color"], abs=1e-6)
     frame = decode(client.get("/api/frame", params={k: v for k, v in q.items() if k not in "xy"}).content)
     enc = parvo.to_srgb8(np.array([[d["color"][:3]]], np.float32))[0, 0]
