@@ -147,7 +147,7 @@ def screenshots(ctx, url, out):
                                    timeout=120_000)
         box = page.locator("#left").bounding_box()
         # a floor pixel far off, where the footprint is long and thin
-        x, y = 620, 300
+        x, y = 620, 200
         page.mouse.move(box["x"] + (x + 0.5) * box["width"] / 960, box["y"] + (y + 0.5) * box["height"] / 540)
         page.mouse.down()
         page.mouse.up()  # a click pins it

@@ -163,7 +163,7 @@ def test_a_drag_streams_jpeg_and_ends_on_png(page, url):
     page.mouse.up()
     page.wait_for_function(STILL, timeout=60_000)
     log = page.evaluate(f"window.parvoLab.stats.log.slice({n0})")
-    assert any(f == "jpeg" and moving for _, f, moving, _ in log), log
+    assert any(e[1] == "jpeg" and e[2] for e in log), log  # [id, format, moving, ...]
     last = log[-1]
     assert last[1] == "png" and not last[2]
     assert page.get_attribute("#view", "data-format") == "png"
