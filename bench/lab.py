@@ -5,7 +5,7 @@
   on `plane` and Sponza;
 - the time from the camera stopping (pointer up) to the lossless PNG frame on
   screen;
-- `/api/pixel` latency (hover queries on a still view), from a Python client.
+- `/api/pixel` latency (hover queries on a still view), fetched by the page.
 
 Writes bench/results/lab.json and bench/results/lab.md.
 
@@ -19,7 +19,6 @@ import datetime
 import json
 import os
 import platform
-import random
 import statistics
 import subprocess
 import sys
@@ -117,18 +116,26 @@ def server_alone(scene, w, h, filt, cam, seconds):
         return len(srv) / (time.perf_counter() - t0), statistics.median(srv)
 
 
-def pixel_latency(url, params, n, width, height):
-    import httpx2
-    rng = random.Random(1)
-    out = []
-    with httpx2.Client(timeout=60) as c:
-        for _ in range(n):
-            q = {**params, "x": rng.randrange(width), "y": rng.randrange(height // 2, height)}
-            t = time.perf_counter()
-            r = c.get(url + "api/pixel", params=q)
-            out.append((time.perf_counter() - t) * 1e3)
-            r.raise_for_status()
-    return out
+PIXEL_JS = """async ([n, w, h]) => {
+  const p = window.parvoLab.frameParams(false), out = [];
+  let seed = 1;
+  const rnd = (k) => { seed = (seed * 1103515245 + 12345) % 2147483648; return seed % k; };
+  for (let i = 0; i < n; i++) {
+    const q = new URLSearchParams({...p, x: rnd(w), y: Math.floor(h / 2) + rnd(Math.floor(h / 2))});
+    const t = performance.now();
+    const r = await fetch('/api/pixel?' + q);
+    await r.json();
+    if (!r.ok) throw new Error('HTTP ' + r.status);
+    out.push(performance.now() - t);
+  }
+  return out;
+}"""
+
+
+def pixel_latency(page, n, width, height):
+    """ms per /api/pixel query as the page makes them (fetch, JSON parsed), on the still view."""
+    page.mouse.move(5, 5)
+    return page.evaluate(PIXEL_JS, [n, width, height])
 
 
 def screenshots(ctx, url, out):
@@ -235,7 +242,7 @@ def main() -> int:
                 params = {k: str(v) for k, v in page.evaluate("window.parvoLab.frameParams(false)").items()}
                 if hasattr(parvo.Texture, "explain"):
                     pw, ph = int(params["width"]), int(params["height"])
-                    lat = pixel_latency(url, params, 200, pw, ph)
+                    lat = pixel_latency(page, 200, pw, ph)
                     pixels[f"{key} {pw}x{ph} {params['filter']}"] = lat
                     print(f"        /api/pixel: p50 {pct(lat, 50):.1f} ms, p95 {pct(lat, 95):.1f} ms", flush=True)
                 page.close()

@@ -72,6 +72,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     family = socket.AF_INET6 if ":" in a.host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    # accepted sockets inherit it: a response written in two parts (headers, body)
+    # must not wait for a delayed ACK on a keep-alive connection
+    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     try:
         sock.bind((a.host, a.port))
     except OSError as e:
