@@ -151,10 +151,15 @@ where
     T: Into<std::ffi::OsString> + Clone,
 {
     let args: Vec<T> = args.into_iter().collect();
-    // `parvo lecture` is written in Python (matplotlib): the package's `parvo`
-    // command runs it before reaching here; the bare Rust binary says where it is.
+    // `parvo lecture` (matplotlib) and `parvo lab` (a web server) are written in
+    // Python: the package's `parvo` command runs them before reaching here; the
+    // bare Rust binary says where they are.
     if args.get(1).is_some_and(|a| a.clone().into() == "lecture") {
         eprintln!("parvo: error: `parvo lecture` is part of the Python package: pip install parvo[lecture], then run `parvo lecture --out DIR` (or python -m parvo lecture --out DIR)");
+        return 2;
+    }
+    if args.get(1).is_some_and(|a| a.clone().into() == "lab") {
+        eprintln!("parvo: error: `parvo lab` is part of the Python package: pip install parvo[lab], then run `parvo lab [SCENE]` (or python -m parvo lab)");
         return 2;
     }
     let cli = match Cli::try_parse_from(args) {
