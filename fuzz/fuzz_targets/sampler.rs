@@ -11,6 +11,7 @@
 #![no_main]
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
+use parvo_fuzz::pick;
 use parvo_core::{Backend, Filter, Lod, LodParams, PyramidFilter, Sampler, Texture, TextureOptions, Wrap};
 
 #[derive(Arbitrary, Debug)]
@@ -37,10 +38,6 @@ struct Case {
     level: f32,
     texels: Vec<u8>,
     points: Vec<([f32; 2], [f32; 2], [f32; 2])>,
-}
-
-fn pick<T: Copy>(all: &[T], k: u8) -> T {
-    all[k as usize % all.len()]
 }
 
 fuzz_target!(|c: Case| {

@@ -7,6 +7,7 @@
 #![no_main]
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
+use parvo_fuzz::pick;
 use parvo_core::warp::{self, RemapOptions, WarpOutput, WarpParams};
 use parvo_core::{Backend, Filter, Sampler, Texture, TextureOptions, Wrap};
 
@@ -30,10 +31,6 @@ struct Case {
     backend: u8,
     texels: Vec<u8>,
     map_xy: Vec<(f32, f32)>,
-}
-
-fn pick<T: Copy>(all: &[T], k: u8) -> T {
-    all[k as usize % all.len()]
 }
 
 fuzz_target!(|c: Case| {

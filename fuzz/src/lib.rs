@@ -8,6 +8,11 @@ use parvo_raster::{render_scene, RenderOptions};
 use parvo_scene::SceneOptions;
 use std::path::{Path, PathBuf};
 
+/// `all[k]`, wrapping: how the structured targets pick a name from a byte.
+pub fn pick<T: Copy>(all: &[T], k: u8) -> T {
+    all[k as usize % all.len()]
+}
+
 /// The loader limits of the scene targets: the defaults users get, with the
 /// image and byte limits lowered so that one case stays far below the
 /// libFuzzer RSS ceiling (`-rss_limit_mb`, docs/fuzzing.md) even when every

@@ -2,47 +2,23 @@
 //! before the memory it guards is spent: a file that declares far more than
 //! its bytes hold is refused with a `TooLarge` error while the loader's peak
 //! heap stays a small multiple of the file itself, measured by a counting
-//! global allocator. Deep nesting is refused on a small stack (no recursion
-//! that the file controls).
+//! global allocator. Deep nesting is refused even when the caller's own stack
+//! is small (the readers run on a stack sized from max_depth).
 
 use parvo_scene::{load_scene, SceneErrorKind, SceneOptions};
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
-struct Counting;
-static CURRENT: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let now = CURRENT.fetch_add(l.size(), Ordering::Relaxed) + l.size();
-        PEAK.fetch_max(now, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        CURRENT.fetch_sub(l.size(), Ordering::Relaxed);
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static ALLOC: Counting = Counting;
-/// One measurement at a time: the counters are global.
-static SERIAL: Mutex<()> = Mutex::new(());
+// The counting allocator of parvo-core's limits tests, shared rather than copied.
+#[path = "../../parvo-core/tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::peak;
 
 /// The kind of error `load_scene` gives `path` under `o`, and the most heap
 /// it held above what was in use before the call.
 fn refused(path: &Path, o: &SceneOptions) -> (SceneErrorKind, String, usize) {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let base = CURRENT.load(Ordering::Relaxed);
-    PEAK.store(base, Ordering::Relaxed);
-    let r = load_scene(path, o);
-    let peak = PEAK.load(Ordering::Relaxed).saturating_sub(base);
-    match r {
-        Ok(_) => panic!("{} loaded but should not", path.display()),
-        Err(e) => (e.kind, e.to_string(), peak),
+    match peak(|| load_scene(path, o)) {
+        (Ok(_), _) => panic!("{} loaded but should not", path.display()),
+        (Err(e), bytes) => (e.kind, e.to_string(), bytes),
     }
 }
 
