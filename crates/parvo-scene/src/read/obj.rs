@@ -220,7 +220,7 @@ fn prescan(text: &str, b: &Builder) -> Result<Prescan, SceneError> {
                 format!("not an OBJ file: \"{kw}\" is not an OBJ statement, and the file has none"),
             )
             .at(ln, 1),
-            None => SceneError::new(SceneErrorKind::Invalid, path, "the file has no OBJ statement (empty, or comments only)"),
+            None => SceneError::new(SceneErrorKind::Invalid, path, "the file has no OBJ statement (empty, or comments only): no triangles to draw"),
         });
     }
     out.short_faces = short_faces;
