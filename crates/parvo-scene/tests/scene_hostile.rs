@@ -279,19 +279,51 @@ fn gltf_errors_name_the_accessor_and_its_line() {
     assert!(e.to_string().contains("cycle") || e.kind == SceneErrorKind::Invalid, "{e}");
 }
 
+/// `gltf` with one image (`image`, its JSON object) as the triangle's base colour texture.
+fn textured(gltf: &str, image: &str) -> String {
+    gltf.replace(
+        "\"scenes\"",
+        &format!(
+            "\"images\": [{image}], \"textures\": [{{\"source\": 0}}], \"materials\": [{{\"pbrMetallicRoughness\": {{\"baseColorTexture\": {{\"index\": 0}}}}}}],\n  \"scenes\""
+        ),
+    )
+    .replace("\"indices\": 1}", "\"indices\": 1, \"material\": 0}")
+}
+
+/// Found by the glb fuzz target: fields the `gltf` crate unwraps without
+/// having validated them (an image in a bufferView without its mimeType, an
+/// image with no source, a camera whose `type` object is missing) are errors
+/// naming the object and its line, not a panic.
+#[test]
+fn gltf_fields_the_crate_would_unwrap_are_checked() {
+    let d = tempfile::tempdir().unwrap();
+    for (name, image, says) in [
+        ("nomime.gltf", r#"{"bufferView": 0}"#, "needs a mimeType"),
+        ("nosource.gltf", r#"{"name": "x"}"#, "needs a uri or a bufferView"),
+        ("both.gltf", r#"{"bufferView": 0, "mimeType": "image/png", "uri": "a.png"}"#, "not both"),
+    ] {
+        let e = tri_fails(d.path(), name, |s| textured(s, image));
+        check_err(&e, SceneErrorKind::Invalid, name, Some(3));
+        assert!(e.to_string().contains("images[0]") && e.to_string().contains(says), "{e}");
+    }
+    // The triangle's node carries a camera whose type names the other projection.
+    let e = tri_fails(d.path(), "cam.gltf", |s| {
+        s.replace("[{\"mesh\": 0}]", "[{\"mesh\": 0, \"camera\": 0}]").replace(
+            "\"scenes\"",
+            "\"cameras\": [{\"type\": \"perspective\", \"orthographic\": {\"xmag\": 1, \"ymag\": 1, \"znear\": 0.1, \"zfar\": 10}}],\n  \"scenes\"",
+        )
+    });
+    check_err(&e, SceneErrorKind::Invalid, "cam.gltf", Some(3));
+    assert!(e.to_string().contains("cameras[0]") && e.to_string().contains("\"perspective\" object"), "{e}");
+}
+
 #[test]
 fn gltf_uris_cannot_leave_the_folder() {
     let d = tempfile::tempdir().unwrap();
     let scene = d.path().join("s");
     let base = tri_gltf(&TRI, &[0, 1, 2], |s| s.to_string());
     for uri in ["../../etc/passwd", "..%2F..%2Fetc%2Fpasswd", "file:///etc/passwd", "/etc/passwd"] {
-        let with_image = base.replace(
-            "\"scenes\"",
-            &format!(
-                "\"images\": [{{\"uri\": \"{uri}\"}}], \"textures\": [{{\"source\": 0}}], \"materials\": [{{\"pbrMetallicRoughness\": {{\"baseColorTexture\": {{\"index\": 0}}}}}}],\n  \"scenes\""
-            ),
-        )
-        .replace("\"indices\": 1}", "\"indices\": 1, \"material\": 0}");
+        let with_image = textured(&base, &format!("{{\"uri\": \"{uri}\"}}"));
         let p = write(&scene, "img.gltf", &with_image);
         let e = fails(&p);
         check_err(&e, SceneErrorKind::PathEscape, "img.gltf", Some(3));

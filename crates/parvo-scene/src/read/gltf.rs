@@ -94,6 +94,55 @@ fn split_glb<'a>(bytes: &'a [u8], path: &Path) -> Result<(&'a [u8], Option<&'a [
     Ok((json, bin))
 }
 
+/// The `gltf` 1.4 crate unwraps some things its validation does not check
+/// (a panic, not an error, on a hostile file); check them first:
+/// - validation indexes `accessors` with a primitive's attribute before
+///   checking the index;
+/// - `Image::source` unwraps `mimeType` beside a `bufferView`, and `uri`
+///   when there is no `bufferView` (glTF 2.0 spec, 5.18: exactly one of the
+///   two, and `mimeType` required with `bufferView`);
+/// - `Camera::projection` unwraps the object its `type` names (5.12).
+fn check_what_the_crate_unwraps(root: &gltf::json::Root, ctx: &Ctx) -> Result<(), SceneError> {
+    let invalid = |loc: String, m: String| Err(ctx.err(SceneErrorKind::Invalid, &loc, m));
+    let n_acc = root.accessors.len();
+    for (mi, m) in root.meshes.iter().enumerate() {
+        for (pi, p) in m.primitives.iter().enumerate() {
+            let refs = p.attributes.iter().map(|(k, v)| (format!("attributes[\"{}\"]", semantic_name(k)), v.value()));
+            let refs = refs.chain(p.indices.iter().map(|i| ("indices".to_string(), i.value())));
+            for (what, i) in refs {
+                if i >= n_acc {
+                    return invalid(
+                        format!("meshes[{mi}].primitives[{pi}].{what}"),
+                        format!("accessor {i} does not exist (the file has {n_acc})"),
+                    );
+                }
+            }
+        }
+    }
+    for (ii, img) in root.images.iter().enumerate() {
+        let loc = format!("images[{ii}]");
+        match (&img.uri, &img.buffer_view, &img.mime_type) {
+            (Some(_), None, _) | (None, Some(_), Some(_)) => {}
+            (Some(_), Some(_), _) => return invalid(loc, "an image has a uri or a bufferView, not both".into()),
+            (None, None, _) => return invalid(loc, "an image needs a uri or a bufferView".into()),
+            (None, Some(_), None) => return invalid(loc, "an image in a bufferView needs a mimeType".into()),
+        }
+    }
+    for (ci, cam) in root.cameras.iter().enumerate() {
+        use gltf::json::camera::Type;
+        use gltf::json::validation::Checked;
+        let (has, name) = match cam.type_ {
+            Checked::Valid(Type::Perspective) => (cam.perspective.is_some(), "perspective"),
+            Checked::Valid(Type::Orthographic) => (cam.orthographic.is_some(), "orthographic"),
+            Checked::Invalid => continue, // the crate's validation reports it
+        };
+        if !has {
+            return invalid(format!("cameras[{ci}]"), format!("a camera of type \"{name}\" needs its \"{name}\" object"));
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn load(bytes: &[u8], b: &mut Builder, budget: &mut ByteBudget) -> Result<(), SceneError> {
     let path = b.path.clone();
     let glb = bytes.starts_with(b"glTF");
@@ -119,25 +168,7 @@ pub(crate) fn load(bytes: &[u8], b: &mut Builder, budget: &mut ByteBudget) -> Re
         materials: HashMap::new(),
         meshes: HashMap::new(),
     };
-    // gltf-json 1.4's validation indexes `accessors` with the POSITION
-    // attribute's index before checking it (a panic on a dangling index):
-    // check every primitive's accessor references first.
-    let n_acc = root.accessors.len();
-    for (mi, m) in root.meshes.iter().enumerate() {
-        for (pi, p) in m.primitives.iter().enumerate() {
-            let refs = p.attributes.iter().map(|(k, v)| (format!("attributes[\"{}\"]", semantic_name(k)), v.value()));
-            let refs = refs.chain(p.indices.iter().map(|i| ("indices".to_string(), i.value())));
-            for (what, i) in refs {
-                if i >= n_acc {
-                    return Err(ctx.err(
-                        SceneErrorKind::Invalid,
-                        &format!("meshes[{mi}].primitives[{pi}].{what}"),
-                        format!("accessor {i} does not exist (the file has {n_acc})"),
-                    ));
-                }
-            }
-        }
-    }
+    check_what_the_crate_unwraps(&root, &ctx)?;
     // And should the crate panic on some other input: an error, not a crash.
     let validated = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| gltf::Document::from_json(root)))
         .map_err(|_| {
