@@ -55,7 +55,7 @@ fuzz: fuzz-python
 
 # What CI runs: every target for a short while, so that a regression fails the build.
 fuzz-smoke: $(BUILD_STAMP)
-	bash fuzz/run.sh --seconds 20
+	bash fuzz/run.sh --seconds 20 --seed 1
 	$(PY) tests/fuzz/fuzz_api.py -runs=20000 -rss_limit_mb=2048 -timeout=10
 
 fuzz-python: $(BUILD_STAMP)

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Run the fuzz targets: fuzz/run.sh [--seconds N | --runs N] [--jobs N] [TARGET...]
+# Run the fuzz targets: fuzz/run.sh [--seconds N | --runs N] [--seed N] [TARGET...]
 #   --seconds N   run each target for N seconds (default 60)
 #   --runs N      run each target for N executions instead
+#   --seed N      libFuzzer's random seed (default: a new one per run); a fixed
+#                 seed makes a failure found in CI replay the same way here
 # Needs the nightly toolchain and cargo-fuzz (`cargo install cargo-fuzz --locked`).
 # Every target starts from its seeds (fuzz/seeds/<target>, ours) plus the real
 # assets in ../shared/assets where they exist (copied into the working corpus,
@@ -11,12 +13,14 @@ set -euo pipefail
 cd "$(dirname "$0")"
 SECONDS_EACH=60
 RUNS=""
+SEED=()
 TARGETS=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) SECONDS_EACH="$2"; shift 2 ;;
     --runs) RUNS="$2"; shift 2 ;;
-    -h|--help) sed -n 2,10p "$0"; exit 0 ;;
+    --seed) SEED=(-seed="$2"); shift 2 ;;
+    -h|--help) sed -n 2,12p "$0"; exit 0 ;;
     *) TARGETS+=("$1"); shift ;;
   esac
 done
@@ -44,7 +48,7 @@ seed_assets() {  # the real assets, as one case per file set, into corpus/$1
   esac
 }
 
-printf 'target\texecs\tcov\tft\tpeak_rss_mb\tslowest_s\tresult\n' > logs/summary.tsv
+printf 'target\texecs\tcov\tft\tpeak_rss_mb\tslowest_s\twall_s\tresult\n' > logs/summary.tsv
 rc=0
 for t in "${TARGETS[@]}"; do
   mkdir -p "corpus/$t" "artifacts/$t"
@@ -61,11 +65,13 @@ for t in "${TARGETS[@]}"; do
   esac
   if [ -n "$RUNS" ]; then limit=(-runs="$RUNS"); else limit=(-max_total_time="$SECONDS_EACH"); fi
   echo "== fuzz $t: ${limit[*]}"
+  start=$(date +%s)
   set +e
-  cargo +nightly fuzz run --release "$t" "corpus/$t" -- "${COMMON[@]}" "${extra[@]}" "${limit[@]}" \
+  cargo +nightly fuzz run --release "$t" "corpus/$t" -- "${COMMON[@]}" "${SEED[@]}" "${extra[@]}" "${limit[@]}" \
     -artifact_prefix="artifacts/$t/" > "logs/$t.log" 2>&1
   r=$?
   set -e
+  wall=$(( $(date +%s) - start ))
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9.]*' "logs/$t.log" | awk '{print $2}' | tail -1)
   rss=$(grep -o 'stat::peak_rss_mb: *[0-9.]*' "logs/$t.log" | awk '{print $2}' | tail -1)
   slow=$(grep -o 'stat::slowest_unit_time_sec: *[0-9.]*' "logs/$t.log" | awk '{print $2}' | tail -1)
@@ -73,6 +79,6 @@ for t in "${TARGETS[@]}"; do
   cov=$(echo "$last" | grep -o 'cov: [0-9]*' | awk '{print $2}')
   ft=$(echo "$last" | grep -o 'ft: [0-9]*' | awk '{print $2}')
   res=ok; [ $r -eq 0 ] || { res="FAIL (rc $r, see fuzz/logs/$t.log)"; rc=1; }
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$t" "${execs:-?}" "${cov:-?}" "${ft:-?}" "${rss:-?}" "${slow:-?}" "$res" | tee -a logs/summary.tsv
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$t" "${execs:-?}" "${cov:-?}" "${ft:-?}" "${rss:-?}" "${slow:-?}" "$wall" "$res" | tee -a logs/summary.tsv
 done
 exit $rc
