@@ -12,7 +12,7 @@
 //! (docs/ARCHITECTURE.md): `named`, `error`, `math`, `filter`, `wrap`, `lod`, `types`,
 //! `codec`, `footprint`, `texture`, `reference` (the scalar kernel: the spec),
 //! `simd`, `dispatch`, `warp`, `explain` (one sample point, explained). Every public item has one path: the
-//! re-exports below, and the `srgb` and `warp` namespaces.
+//! re-exports below, and the `srgb`, `pyramid` and `warp` namespaces.
 
 #[macro_use]
 mod named;
@@ -51,6 +51,13 @@ pub use wrap::Wrap;
 /// The sRGB transfer functions (IEC 61966-2-1) and their tables.
 pub mod srgb {
     pub use crate::codec::{linear_to_srgb, linear_to_srgb16, linear_to_srgb8, srgb16_table, srgb8_table, srgb_to_linear};
+}
+
+/// A texture's pyramid built window by window (chunk by chunk, or out of
+/// core): the arithmetic of [`Texture`]'s own build, so that the windows put
+/// together equal its levels bit for bit.
+pub mod pyramid {
+    pub use crate::texture::{downsample_window, encode_linear, source_window, Rect};
 }
 
 /// Free the texel storage that dropped textures keep for reuse; returns the bytes freed.

@@ -741,6 +741,78 @@ fn srgb_encode<'py>(py: Python<'py>, values: numpy::PyReadonlyArrayDyn<'py, f32>
     Ok(numpy::PyArray::from_owned_array(py, r).into_any())
 }
 
+type RectTuple = (usize, usize, usize, usize);
+
+fn rect((x0, y0, w, h): RectTuple) -> parvo_core::pyramid::Rect {
+    parvo_core::pyramid::Rect { x0, y0, w, h }
+}
+
+/// The rectangle (x0, y0, w, h) of a level of `size` (w, h) that the rectangle
+/// `out` of the next level is filtered from (`parvo_core::pyramid::source_window`).
+#[pyfunction]
+fn pyramid_source_window(filter: &str, size: (usize, usize), out: RectTuple) -> PyResult<RectTuple> {
+    let f = filter.parse::<PyramidFilter>().map_err(core_err)?;
+    let next = ((size.0 / 2).max(1), (size.1 / 2).max(1));
+    let r = parvo_core::pyramid::source_window(f, size, next, rect(out));
+    Ok((r.x0, r.y0, r.w, r.h))
+}
+
+/// The rectangle `out` of the level after one of `size`, from `src` (h, w, C)
+/// float32 linear values of its rectangle at `have` (x0, y0)
+/// (`parvo_core::pyramid::downsample_window`): (out h, out w, C) float32.
+#[pyfunction]
+fn pyramid_downsample_window<'py>(
+    py: Python<'py>,
+    src: PyReadonlyArray3<'py, f32>,
+    have: (usize, usize),
+    size: (usize, usize),
+    filter: &str,
+    out: RectTuple,
+) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    let f = filter.parse::<PyramidFilter>().map_err(core_err)?;
+    let [h, w, c] = [src.shape()[0], src.shape()[1], src.shape()[2]];
+    let data = src.as_slice().map_err(|_| arg_err("src: expected a C-contiguous array"))?;
+    let have = rect((have.0, have.1, w, h));
+    let next = ((size.0 / 2).max(1), (size.1 / 2).max(1));
+    let v = guarded(py, || parvo_core::pyramid::downsample_window(data, have, size, next, c, f, rect(out)))?
+        .map_err(core_err)?;
+    PyArray1::from_vec(py, v).reshape([out.3, out.2, c])
+}
+
+/// Linear float32 texels (h, w, C) encoded as a texture of `dtype` ("uint8",
+/// "uint16" or "float32") stores them (`parvo_core::pyramid::encode_linear`),
+/// RGB padding dropped: (h, w, C) of that dtype.
+#[pyfunction]
+fn pyramid_encode<'py>(
+    py: Python<'py>,
+    lin: PyReadonlyArray3<'py, f32>,
+    dtype: &str,
+    srgb: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let [h, w, c] = [lin.shape()[0], lin.shape()[1], lin.shape()[2]];
+    if !(1..=4).contains(&c) {
+        return Err(arg_err(format!("lin: {c} channels; accepted: 1, 2, 3 or 4")));
+    }
+    let st = match dtype {
+        "uint8" => parvo_core::SampleType::U8,
+        "uint16" => parvo_core::SampleType::U16,
+        "float32" => parvo_core::SampleType::F32,
+        _ => return Err(arg_err(format!("dtype: {dtype:?}; accepted: uint8, uint16, float32"))),
+    };
+    let data = lin.as_slice().map_err(|_| arg_err("lin: expected a C-contiguous array"))?;
+    let t = guarded(py, || parvo_core::pyramid::encode_linear(data, c as u32, st, srgb))?;
+    let sc = if c == 3 { 4 } else { c }; // RGB is stored padded to RGBA
+    fn unpad<T: Copy + numpy::Element>(py: Python<'_>, v: Vec<T>, h: usize, w: usize, c: usize, sc: usize) -> PyResult<Bound<'_, PyAny>> {
+        let v = if sc == c { v } else { v.chunks_exact(sc).flat_map(|t| t[..c].to_vec()).collect() };
+        Ok(PyArray1::from_vec(py, v).reshape([h, w, c])?.into_any())
+    }
+    match t {
+        parvo_core::Texels::U8(v) => unpad(py, v, h, w, c, sc),
+        parvo_core::Texels::U16(v) => unpad(py, v, h, w, c, sc),
+        parvo_core::Texels::F32(v) => unpad(py, v, h, w, c, sc),
+    }
+}
+
 /// Free the texel storage that dropped textures left for reuse
 /// (`parvo_core::release_storage`); returns the bytes freed.
 #[pyfunction]
@@ -878,6 +950,7 @@ fn _parvo(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m,
         cli_main, plane_scene, warp_bilinear_u8, remap_bilinear_u8, map_jacobian, release_storage, set_storage_pool_limit,
         remap_coords, procedural_texture, _bench_native, _backend, srgb_decode, srgb_encode,
+        pyramid_source_window, pyramid_downsample_window, pyramid_encode,
     );
     errors::register(m)?;
     // The limits Python checks arguments against (the core's, not copies of them).

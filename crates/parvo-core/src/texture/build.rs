@@ -118,13 +118,32 @@ pub(super) fn build<S: mip::LinearSource>(
 /// Encode linear values into level `k`'s storage (sRGB encoded again for sRGB textures).
 fn store_level(tex: &mut Texture, k: usize, lin: &[f32]) {
     let lv = tex.levels[k];
-    let c = tex.channels as usize;
     let sc = tex.stored as usize;
-    let colour = colour_channels(tex.channels) as usize;
     let n = lv.width as usize * lv.height as usize;
-    let srgb = tex.srgb;
     let range = lv.offset * sc..(lv.offset + n) * sc;
-    match &mut tex.texels {
+    encode_into(&mut tex.texels, range, lin, tex.channels, tex.srgb);
+}
+
+/// Linear texels as a texture of `sample_type` stores them (RGB padded to
+/// RGBA, sRGB colour channels encoded): the encoding of [`Texture`]'s own
+/// pyramid levels, for a window of a level built elsewhere.
+#[must_use]
+pub fn encode_linear(lin: &[f32], channels: u32, sample_type: SampleType, srgb: bool) -> Texels {
+    let sc = stored_channels(channels) as usize;
+    let n = lin.len() / channels as usize * sc;
+    let mut texels = match sample_type {
+        SampleType::U8 => Texels::U8(vec![0; n]),
+        SampleType::U16 => Texels::U16(vec![0; n]),
+        SampleType::F32 => Texels::F32(vec![0.0; n]),
+    };
+    encode_into(&mut texels, 0..n, lin, channels, srgb);
+    texels
+}
+
+fn encode_into(texels: &mut Texels, range: std::ops::Range<usize>, lin: &[f32], c: u32, srgb: bool) {
+    let colour = colour_channels(c) as usize;
+    let (c, sc) = (c as usize, stored_channels(c) as usize);
+    match texels {
         Texels::U8(d) => {
             let d = &mut d[range];
             let srgb_enc = std::array::from_fn(|ch| srgb && ch < colour);

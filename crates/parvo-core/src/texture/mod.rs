@@ -7,7 +7,8 @@ mod pool;
 pub(crate) mod pyramid_simd;
 mod sat_table;
 
-pub use mip::PyramidFilter;
+pub use build::encode_linear;
+pub use mip::{source_window, PyramidFilter, Rect};
 pub(crate) use pool::{parked_bytes, release, set_limit};
 pub use sat_table::SatTable;
 
@@ -289,6 +290,42 @@ impl Texture {
         let _ = cell.set(t);
         Ok(cell.get().expect("set above"))
     }
+}
+
+/// The rectangle `out` of the next level (`next`, its size) filtered from
+/// `src`: linear values, `channels` interleaved, of the rectangle `have` of a
+/// level of size `size`. Bit for bit what a [`Texture`] built with `filter`
+/// computes there, when every level above is its own (see
+/// [`crate::pyramid`]); `have` must contain [`source_window`] of `out`.
+pub fn downsample_window(
+    src: &[f32],
+    have: Rect,
+    size: (usize, usize),
+    next: (usize, usize),
+    channels: usize,
+    filter: PyramidFilter,
+    out: Rect,
+) -> Result<Vec<f32>> {
+    if !(1..=4).contains(&channels) {
+        return Err(Error::arg("channels", format!("{channels}; accepted: 1, 2, 3 or 4")));
+    }
+    if size.0 == 0 || size.1 == 0 || next != ((size.0 / 2).max(1), (size.1 / 2).max(1)) {
+        return Err(Error::arg(
+            "next",
+            format!("{next:?} does not follow {size:?}; the next level of (w, h) is (max(1, w/2), max(1, h/2))"),
+        ));
+    }
+    if !Rect::full(next.0, next.1).contains(&out) {
+        return Err(Error::arg("out", format!("{out:?} is not inside the next level, {next:?}")));
+    }
+    let need = source_window(filter, size, next, out);
+    if !Rect::full(size.0, size.1).contains(&have) || !have.contains(&need) {
+        return Err(Error::arg("have", format!("{have:?} must lie in the level {size:?} and contain {need:?}")));
+    }
+    if src.len() != have.w * have.h * channels {
+        return Err(Error::arg("src", format!("{} values for {}x{}x{channels}", src.len(), have.w, have.h)));
+    }
+    Ok(mip::downsample_rect(&(src, channels), have, size, next, channels, filter, out))
 }
 
 impl Drop for Texture {
