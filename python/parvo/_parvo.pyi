@@ -1,7 +1,7 @@
 """Type stubs of the compiled extension (checked in CI by mypy.stubtest)."""
 
 import os
-from typing import Any, Dict, Optional, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 from typing_extensions import Final, final
 
@@ -67,6 +67,10 @@ class TextureCore:
     def open(
         path: str, srgb: Optional[bool], mip_filter: str, max_texels: int, mipmaps: bool = True
     ) -> TextureCore: ...
+    @staticmethod
+    def from_windows(
+        size: Tuple[int, int], srgb: bool, windows: List[Tuple[npt.NDArray[Any], Tuple[int, int]]]
+    ) -> TextureCore: ...
     # Fixed when the texture is built (read-only fields of a frozen class).
     width: Final[int]
     height: Final[int]
@@ -99,6 +103,7 @@ class TextureCore:
         outside: _Outside,
         out: npt.NDArray[np.generic],
         scale: float = 1.0,
+        window: Optional[Tuple[int, int, int, int]] = None,
     ) -> Dict[str, float]: ...
     def remap_encoded(
         self, points: _Points, sampler: SamplerCore, outside: _Outside, out: npt.NDArray[np.generic], scale: float = 1.0

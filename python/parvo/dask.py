@@ -1,4 +1,11 @@
-"""parvo on Dask: mip pyramids of images larger than one machine, chunk by chunk.
+"""parvo on Dask: warps and mip pyramids of images larger than one machine, chunk by chunk.
+
+``parvo.dask.warp_perspective`` and ``parvo.dask.warp_affine`` take a
+``dask.array`` image and return a lazy ``dask.array``: each output chunk is
+one task that reads only the windows of the source's mip levels that its
+pixels' footprints reach, builds a window texture of them, and runs the
+native warp of ``parvo.warp_perspective`` on its rectangle of the output,
+so the result equals the in-memory warp bit for bit.
 
 ``parvo.dask.pyramid`` builds the mip pyramid of a ``dask.array`` image level
 by level, each chunk of level k + 1 filtered from the window of level k its
@@ -15,6 +22,7 @@ Needs the ``dask`` extra (``pip install parvo[dask]``).
 from __future__ import annotations
 
 import itertools
+import math
 from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
@@ -28,9 +36,10 @@ except ImportError as e:  # pragma: no cover - the extra is part of the dev inst
     raise ImportError("parvo.dask needs dask: pip install 'parvo[dask]'") from e
 
 from . import _parvo
-from ._texture import MIP_FILTERS, Texture, _check_name
+from ._texture import MIP_FILTERS, Texture, _check_name, _SamplerParams
+from .warp import DEFAULT_FILTER, _native_into, _plan_warp, _Source, _source_of, _WarpPlan
 
-__all__ = ["pyramid"]
+__all__ = ["pyramid", "warp_perspective", "warp_affine"]
 
 AnyArray = npt.NDArray[Any]
 # dask's annotations do not cover graphs built by hand nor map_blocks' function argument.
@@ -88,14 +97,28 @@ def _decode(block: AnyArray, srgb: bool) -> AnyArray:
     return np.asarray(Texture(block, srgb, mipmaps=False).level(0), dtype=np.float32)
 
 
+def _cut(blocks: List[List[AnyArray]], origin: Tuple[int, int], rect: Tuple[int, int, int, int]) -> AnyArray:
+    """The rectangle (x0, y0, w, h) of a level from the blocks that cover it (the first at
+    ``origin``, (x, y)), C-contiguous."""
+    x0, y0, w, h = rect
+    whole = np.concatenate([np.concatenate(r, axis=1) for r in blocks], axis=0)
+    return np.ascontiguousarray(whole[y0 - origin[1]:y0 - origin[1] + h, x0 - origin[0]:x0 - origin[0] + w])
+
+
+def _covering(a: "da.Array", rect: Tuple[int, int, int, int]) -> Tuple[List[List[Any]], Tuple[int, int]]:
+    """The keys of the blocks of ``a`` (a 3-D array, one chunk along channels) that the
+    rectangle (x0, y0, w, h) touches, as rows of keys, and the first block's (x, y)."""
+    x0, y0, w, h = rect
+    ys, xs = _starts(a.chunks[0]), _starts(a.chunks[1])
+    ri = [i for i in range(len(a.chunks[0])) if ys[i] < y0 + h and ys[i + 1] > y0]
+    ci = [j for j in range(len(a.chunks[1])) if xs[j] < x0 + w and xs[j + 1] > x0]
+    return [[(a.name, i, j, 0) for j in ci] for i in ri], (xs[ci[0]], ys[ri[0]])
+
+
 def _down(blocks: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
           size: Tuple[int, int], mip_filter: str, out: Tuple[int, int, int, int]) -> AnyArray:
-    """One chunk of the next level: the window ``have`` (x0, y0, w, h) cut from the blocks of
-    the level above (the first at ``origin``, (x, y)), filtered natively."""
-    x0, y0, w, h = have
-    whole = np.concatenate([np.concatenate(r, axis=1) for r in blocks], axis=0)
-    win = np.ascontiguousarray(whole[y0 - origin[1]:y0 - origin[1] + h, x0 - origin[0]:x0 - origin[0] + w])
-    r: AnyArray = _parvo.pyramid_downsample_window(win, (x0, y0), size, mip_filter, out)
+    """One chunk of the next level: the window ``have`` of the level above, filtered natively."""
+    r: AnyArray = _parvo.pyramid_downsample_window(_cut(blocks, origin, have), have[:2], size, mip_filter, out)
     return r
 
 
@@ -109,18 +132,14 @@ def _next_level(lin: "da.Array", mip_filter: str, side: Tuple[int, int]) -> "da.
     h, w, c = (int(s) for s in lin.shape)
     nw, nh = max(1, w // 2), max(1, h // 2)
     rows, cols = _blocks(nh, side[0]), _blocks(nw, side[1])
-    ys, xs = _starts(lin.chunks[0]), _starts(lin.chunks[1])
     name = "parvo-pyramid-" + tokenize(lin.name, mip_filter, side)
     layer: Dict[Any, Any] = {}
     for bi, (oy, oh) in enumerate(zip(_starts(rows), rows)):
         for bj, (ox, ow) in enumerate(zip(_starts(cols), cols)):
             out = (ox, oy, ow, oh)
             have = _parvo.pyramid_source_window(mip_filter, (w, h), out)
-            x0, y0, hw, hh = have
-            ri = [i for i in range(len(lin.chunks[0])) if ys[i] < y0 + hh and ys[i + 1] > y0]
-            ci = [j for j in range(len(lin.chunks[1])) if xs[j] < x0 + hw and xs[j + 1] > x0]
-            keys = [[(lin.name, i, j, 0) for j in ci] for i in ri]
-            layer[(name, bi, bj, 0)] = (_down, keys, (xs[ci[0]], ys[ri[0]]), have, (w, h), mip_filter, out)
+            keys, origin = _covering(lin, have)
+            layer[(name, bi, bj, 0)] = (_down, keys, origin, have, (w, h), mip_filter, out)
     graph = _HighLevelGraph.from_collections(name, layer, dependencies=[lin])
     r: "da.Array" = _da.Array(graph, name, (rows, cols, (c,)), dtype=np.float32, meta=np.empty((0, 0, 0), np.float32))
     return r
@@ -171,15 +190,240 @@ def pyramid(image: Any, *, srgb: Optional[bool] = None, mip_filter: str = "box",
     """
     img, use_srgb, grey2d = _image(image, srgb)
     _check_name("mip_filter", mip_filter, MIP_FILTERS)
-    side = _chunk_side(chunks, img)
+    levels = _pyramid3(img, use_srgb, mip_filter, _chunk_side(chunks, img), True)
+    return [lv[:, :, 0] if grey2d else lv for lv in levels]
+
+
+def _pyramid3(img: "da.Array", use_srgb: bool, mip_filter: str, side: Tuple[int, int],
+              mipmaps: bool) -> List["da.Array"]:
+    """The stored levels of a 3-D image (level 0 only without ``mipmaps``)."""
     stored = _STORED[img.dtype]
     lin = _da.map_blocks(_decode, img, use_srgb, dtype=np.float32, meta=np.empty((0, 0, 0), np.float32))
     # Level 0 as the texture stores it: the image, except float sRGB, stored decoded.
     levels = [lin if (stored == "float32" and use_srgb) else img]
     h, w = int(img.shape[0]), int(img.shape[1])
-    while w > 1 or h > 1:
+    while mipmaps and (w > 1 or h > 1):
         lin = _next_level(lin, mip_filter, side)
         h, w = int(lin.shape[0]), int(lin.shape[1])
         levels.append(_da.map_blocks(_parvo.pyramid_encode, lin, stored, use_srgb, dtype=img.dtype,
                                      meta=np.empty((0, 0, 0), img.dtype)))
-    return [lv[:, :, 0] if grey2d else lv for lv in levels]
+    return levels
+
+
+# ----------------------------------------------------------------------------------------------
+# Warps
+# ----------------------------------------------------------------------------------------------
+
+#: Output rows and columns per chunk when ``chunks`` is not given.
+DEFAULT_CHUNK = 1024
+# Levels of at most this many texels are always held whole by a chunk's window texture.
+_SMALL_LEVEL = 4096
+# Texels beyond a footprint's extent that every level's window keeps: the reconstruction's
+# taps (bicubic: 2) and the rounding of coordinates to texels.
+_MARGIN = 4
+_PERIODIC = ("repeat", "mirrored-repeat", "mirror-clamp-to-edge")
+
+
+def _level_sizes(w: int, h: int) -> List[Tuple[int, int]]:
+    out = [(w, h)]
+    while w > 1 or h > 1:
+        w, h = max(1, w // 2), max(1, h // 2)
+        out.append((w, h))
+    return out
+
+
+def _axis(lo: float, hi: float, n: int, periodic: bool) -> Tuple[int, int]:
+    """Texels [a, b) of an axis of n texels that hold level coordinates lo..hi (texel centres at
+    integers) with the margin: the whole axis when a periodic wrap folds what lies beyond it;
+    else clamped to the edge texels, which the clamping wraps read for whatever lies beyond."""
+    a, b = math.floor(lo) - _MARGIN, math.ceil(hi) + _MARGIN + 1
+    if periodic and (a < 0 or b > n):
+        return 0, n
+    a, b = min(max(a, 0), n - 1), min(max(b - 1, 0), n - 1) + 1
+    return a, b
+
+
+def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, int, int]
+           ) -> List[Tuple[int, int, int, int]]:
+    """For each mip level, the rectangle (x0, y0, w, h) that the output pixels ``rect`` (row0,
+    col0, rows, cols) read, or an empty one for levels they do not read: bounds from the source
+    points and the Jacobian on the chunk's edges and a grid inside it (the map is smooth where w
+    keeps its sign), the footprint's extent doubled (ewa: tripled), plus a margin at every level."""
+    sizes = _level_sizes(w, h)[:levels]
+    whole = [(0, 0, lw, lh) for lw, lh in sizes]
+    r0, c0, rh, cw = rect
+    rr = np.unique(np.concatenate([np.linspace(r0, r0 + rh - 1, 33), [r0, r0 + rh - 1]]))
+    cc = np.unique(np.concatenate([np.linspace(c0, c0 + cw - 1, 33), [c0, c0 + cw - 1]]))
+    R, C = np.meshgrid(rr, cc, indexing="ij")
+    m = plan.back
+    ww = m[2, 0] * C + m[2, 1] * R + m[2, 2]
+    if not np.all(ww * plan.side > 0):
+        return whole  # the horizon crosses the chunk: its footprints are unbounded
+    x = (m[0, 0] * C + m[0, 1] * R + m[0, 2]) / ww
+    y = (m[1, 0] * C + m[1, 1] * R + m[1, 2]) / ww
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        return whole
+    # d(x, y)/d(col, row), pixels per pixel (the sampler's Jacobian times the image size).
+    a, b = (m[0, 0] - x * m[2, 0]) / ww, (m[0, 1] - x * m[2, 1]) / ww
+    c, d = (m[1, 0] - y * m[2, 0]) / ww, (m[1, 1] - y * m[2, 1]) / ww
+    k = 3.0 if plan.filter == "ewa" else 2.0
+    ex = k * float(np.max(np.abs(a) + np.abs(b))) if plan.derivatives else 0.0
+    ey = k * float(np.max(np.abs(c) + np.abs(d))) if plan.derivatives else 0.0
+    xlo, xhi, ylo, yhi = float(x.min()) - ex, float(x.max()) + ex, float(y.min()) - ey, float(y.max()) + ey
+    first = 0
+    if plan.derivatives and len(sizes) > 1:
+        # The finest level any footprint of the chunk reads: from its minor axis (singular
+        # value), or its major axis over max_aniso where the filter clamps the eccentricity,
+        # over sqrt(spp) for supersample's sub-footprints; one level finer to be safe.
+        t, det = a * a + b * b + c * c + d * d, np.abs(a * d - b * c)
+        disc = np.sqrt(np.maximum(t * t - 4 * det * det, 0.0))
+        smax = np.sqrt((t + disc) / 2)
+        smin = np.sqrt(np.maximum((t - disc) / 2, 0.0))
+        sp = plan.sampler
+        if plan.filter in ("aniso", "aniso-ellipse", "ewa"):
+            smin = np.maximum(smin, smax / sp.max_aniso)
+        if plan.filter == "supersample":
+            smin = smin / math.sqrt(sp.spp)
+        s = float(smin.min())
+        lam = (math.log2(s) if s > 0 else -math.inf) + sp.lod_bias
+        lam = min(max(lam, sp.min_lod), sp.max_lod)
+        first = max(0, math.floor(lam) - 1) if math.isfinite(lam) else (0 if lam < 0 else len(sizes) - 1)
+    periodic = plan.wrap in _PERIODIC or plan.reflect
+    out: List[Tuple[int, int, int, int]] = []
+    for lvl, (lw, lh) in enumerate(sizes):
+        if lvl < first:
+            out.append((0, 0, 0, 0))
+            continue
+        if lw * lh <= _SMALL_LEVEL:
+            out.append((0, 0, lw, lh))
+            continue
+        sx, sy = lw / w, lh / h
+        xa, xb = _axis((xlo + 0.5) * sx - 0.5, (xhi + 0.5) * sx - 0.5, lw, periodic)
+        ya, yb = _axis((ylo + 0.5) * sy - 0.5, (yhi + 0.5) * sy - 0.5, lh, periodic)
+        out.append((xa, ya, xb - xa, yb - ya))
+    return out
+
+
+_STORED_DTYPE: Dict[Any, np.dtype[Any]] = {np.dtype(np.uint8): np.dtype(np.uint8),
+                                           np.dtype(np.uint16): np.dtype(np.uint16),
+                                           np.dtype(np.float32): np.dtype(np.float32),
+                                           np.dtype(np.float64): np.dtype(np.float32)}
+
+
+def _warp_chunk(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source,
+                plan: _WarpPlan, window: Tuple[int, int, int, int]) -> AnyArray:
+    """One output chunk: per channel group, the window texture of the level windows it reads
+    (``blocks`` / ``metas``: per group, per level, the covering blocks and (origin, rect)),
+    then the native warp of that rectangle of the output."""
+    cores = []
+    for (a, b), gblocks, gmeta in zip(src.groups(), blocks, metas):
+        wins = []
+        for lb, (origin, rect) in zip(gblocks, gmeta):
+            if rect[2] == 0:
+                wins.append((np.empty((0, 0, b - a), _STORED_DTYPE[src.dtype]), (0, 0)))
+            else:
+                wins.append((_cut(lb, origin, rect), (rect[0], rect[1])))
+        cores.append(_parvo.TextureCore.from_windows((src.width, src.height), src.group_srgb(a), wins))
+    rows, cols = window[2], window[3]
+    return _native_into(src, cores, rows, cols, plan.filter, plan.cval, None,
+                        lambda core, border, cv4, ewa, dst, scale: plan.run(core, border, cv4, ewa, dst, scale,
+                                                                           window))
+
+
+def _dask_warp(image: Any, m: Any, output_shape: Any, chunks: _Chunks, inverse_map: Any, filter: Any,
+               border: Any, cval: Any, srgb: Any, sampler: _SamplerParams, *, affine: bool) -> "da.Array":
+    arg: Any = image
+    if not isinstance(arg, _da.Array):
+        raise TypeError(f"image: expected a dask.array.Array, got {type(image).__name__} "
+                        "(wrap a numpy array with dask.array.from_array)")
+    src = _source_of(None, np.dtype(arg.dtype), tuple(int(s) for s in arg.shape), srgb)
+    plan, _ = _plan_warp(src, m, output_shape, inverse_map, filter, border, cval, None, sampler, affine=affine,
+                         limit=False)
+    if plan.filter == "sat":
+        raise ValueError("filter: 'sat' reads a summed-area table of the whole image, which no chunk has; "
+                         "use 'aniso', 'ewa' or another filter of parvo.FILTERS")
+    crow, ccol = _chunk_side(DEFAULT_CHUNK if chunks is None else chunks, arg)
+    img3: Any = arg[:, :, None] if arg.ndim == 2 else arg
+    if arg.dtype == np.float64:
+        img3 = img3.astype(np.float32)  # as parvo.Texture does
+    img_side = (int(img3.chunks[0][0]), int(img3.chunks[1][0]))
+    pyramids = []
+    for a, b in src.groups():
+        part = img3[:, :, a:b].rechunk({2: -1})
+        pyramids.append(_pyramid3(part, src.group_srgb(a), "box", img_side, plan.mipmaps))
+    levels = len(pyramids[0])
+    rows, cols = _blocks(plan.rows, crow), _blocks(plan.cols, ccol)
+    name = "parvo-warp-" + tokenize(arg.name, plan.mlist, plan.filter, plan.wrap, plan.reflect, plan.cval.tolist(),
+                                    plan.mipmaps, src.srgb, crow, ccol, [sampler.lod_bias, sampler.min_lod,
+                                    sampler.max_lod, sampler.max_aniso, sampler.spp, sampler.probe_density])
+    layer: Dict[Any, Any] = {}
+    for bi, (r0, rh) in enumerate(zip(_starts(rows), rows)):
+        for bj, (c0, cw) in enumerate(zip(_starts(cols), cols)):
+            window = (r0, c0, rh, cw)
+            rects = _reach(plan, src.width, src.height, levels, window)
+            blocks: List[Any] = []
+            metas: List[Any] = []
+            for pyr in pyramids:
+                gb: List[Any] = []
+                gm: List[Any] = []
+                for lv, rect in zip(pyr, rects):
+                    if rect[2] == 0:
+                        gb.append([])
+                        gm.append(((0, 0), rect))
+                    else:
+                        keys, origin = _covering(lv, rect)
+                        gb.append(keys)
+                        gm.append((origin, rect))
+                blocks.append(gb)
+                metas.append(gm)
+            key = (name, bi, bj) if src.grey2d else (name, bi, bj, 0)
+            layer[key] = (_warp_chunk, blocks, metas, src, plan, window)
+    deps = [lv for pyr in pyramids for lv in pyr]
+    graph = _HighLevelGraph.from_collections(name, layer, dependencies=deps)
+    out_chunks = (rows, cols) if src.grey2d else (rows, cols, (src.channels,))
+    meta = np.empty((0,) * len(out_chunks), src.dtype)
+    r: "da.Array" = _da.Array(graph, name, out_chunks, dtype=src.dtype, meta=meta)
+    return r
+
+
+def warp_perspective(image: Any, H: Any, output_shape: Any, *, chunks: _Chunks = None, inverse_map: bool = False,
+                     filter: str = DEFAULT_FILTER, border: str = "constant", cval: Any = 0.0,
+                     srgb: Optional[bool] = None, max_aniso: int = 16, probe_density: float = 1.0, spp: int = 16,
+                     lod_bias: float = 0.0, min_lod: Optional[float] = None,
+                     max_lod: Optional[float] = None) -> "da.Array":
+    """``parvo.warp_perspective`` of a dask image: a lazy dask array, equal to it bit for bit.
+
+    Takes the arguments of :func:`parvo.warp_perspective` (but ``out``), and
+    ``chunks``: the output's rows and columns per chunk (an int or (rows,
+    cols); default 1024). ``output_shape`` may exceed
+    ``parvo.warp.MAX_OUTPUT_PIXELS`` (each chunk may not). Every output
+    chunk is one task that reads only the blocks of the source's mip levels
+    (``parvo.dask.pyramid``, built level by level from the image's own
+    chunks) under the windows its pixels' footprints reach, so a task's
+    memory is bounded by its window, not by the image.
+
+    ``filter="sat"`` is refused: its summed-area table spans the whole
+    image. A ``"bilinear"`` warp of a uint8 image reads the texture as
+    ``parvo.warp_perspective`` does for a ``parvo.Texture(img,
+    mipmaps=False)`` (the in-memory warp of a uint8 array samples it where
+    it lies instead: the same bytes for RGB and RGBA, within 1 code for
+    grey and grey + alpha).
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`parvo.warp_perspective`; TypeError if ``image`` is not a
+        dask array; ValueError for ``filter="sat"`` or bad ``chunks``.
+    """
+    sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
+    return _dask_warp(image, H, output_shape, chunks, inverse_map, filter, border, cval, srgb, sp, affine=False)
+
+
+def warp_affine(image: Any, A: Any, output_shape: Any, *, chunks: _Chunks = None, inverse_map: bool = False,
+                filter: str = DEFAULT_FILTER, border: str = "constant", cval: Any = 0.0,
+                srgb: Optional[bool] = None, max_aniso: int = 16, probe_density: float = 1.0, spp: int = 16,
+                lod_bias: float = 0.0, min_lod: Optional[float] = None,
+                max_lod: Optional[float] = None) -> "da.Array":
+    """``parvo.warp_affine`` of a dask image, chunk by chunk (see :func:`warp_perspective`)."""
+    sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
+    return _dask_warp(image, A, output_shape, chunks, inverse_map, filter, border, cval, srgb, sp, affine=True)

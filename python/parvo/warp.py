@@ -162,9 +162,8 @@ class _Source:
 
 
 def _source(image: Any, srgb: Any) -> _Source:
-    if srgb is not None and not isinstance(srgb, (bool, np.bool_)):
-        raise TypeError(f"srgb: expected None, True or False, got {type(srgb).__name__}")
     if isinstance(image, Texture):
+        _check_srgb(srgb)
         if srgb is not None and bool(srgb) != image.srgb:
             raise ValueError(f"srgb: {bool(srgb)} given, but the texture was built with srgb={image.srgb}")
         return _Source(None, image, np.dtype(image.dtype), image.channels, image.srgb, image._grey2d,
@@ -172,20 +171,32 @@ def _source(image: Any, srgb: Any) -> _Source:
     arr = image if isinstance(image, np.ndarray) else np.asarray(image)
     if arr.dtype.kind in "uf" and not arr.dtype.isnative:
         arr = arr.astype(arr.dtype.newbyteorder("="))
-    if arr.dtype not in _ACCEPTED_DTYPES:
-        raise TypeError(f"image: dtype {arr.dtype} not accepted; accepted: uint8, uint16, float32, float64")
-    if arr.ndim not in (2, 3):
-        raise ValueError(f"image: expected shape (H, W) or (H, W, C), got {arr.shape}")
-    if arr.shape[0] == 0 or arr.shape[1] == 0 or (arr.ndim == 3 and arr.shape[2] == 0):
-        raise ValueError(f"image: zero-size image {arr.shape}")
-    c = 1 if arr.ndim == 2 else int(arr.shape[2])
+    return _source_of(arr, arr.dtype, tuple(arr.shape), srgb)
+
+
+def _check_srgb(srgb: Any) -> None:
+    if srgb is not None and not isinstance(srgb, (bool, np.bool_)):
+        raise TypeError(f"srgb: expected None, True or False, got {type(srgb).__name__}")
+
+
+def _source_of(arr: Any, dtype: np.dtype[Any], shape: Tuple[int, ...], srgb: Any) -> _Source:
+    """The checks and encoding rules of an image array (numpy, or any array with a dtype and
+    a shape, as parvo.dask's dask arrays)."""
+    _check_srgb(srgb)
+    if dtype not in _ACCEPTED_DTYPES:
+        raise TypeError(f"image: dtype {dtype} not accepted; accepted: uint8, uint16, float32, float64")
+    if len(shape) not in (2, 3):
+        raise ValueError(f"image: expected shape (H, W) or (H, W, C), got {shape}")
+    if shape[0] == 0 or shape[1] == 0 or (len(shape) == 3 and shape[2] == 0):
+        raise ValueError(f"image: zero-size image {shape}")
+    c = 1 if len(shape) == 2 else int(shape[2])
     if srgb is None:
-        use_srgb = arr.dtype == np.uint8 and c in (3, 4)
+        use_srgb = dtype == np.uint8 and c in (3, 4)
     else:
         use_srgb = bool(srgb)
         if use_srgb and c > 4:
             raise ValueError(f"srgb: True needs 1 to 4 channels (grey, grey+alpha, RGB, RGBA); the image has {c}")
-    return _Source(arr, None, arr.dtype, c, use_srgb, arr.ndim == 2, int(arr.shape[1]), int(arr.shape[0]))
+    return _Source(arr, None, dtype, c, use_srgb, len(shape) == 2, int(shape[1]), int(shape[0]))
 
 
 def _check_int(name: str, value: Any) -> int:
@@ -194,7 +205,7 @@ def _check_int(name: str, value: Any) -> int:
     return int(value)
 
 
-def _output_shape(output_shape: Any, src: _Source) -> Tuple[int, int]:
+def _output_shape(output_shape: Any, src: _Source, limit: bool = True) -> Tuple[int, int]:
     if output_shape is None:
         return src.height, src.width
     try:
@@ -210,14 +221,14 @@ def _output_shape(output_shape: Any, src: _Source) -> Tuple[int, int]:
         raise ValueError(f"output_shape: expected (rows, cols) (note: cv2's dsize is (width, height)), "
                          f"got {len(seq)} values")
     rows, cols = _check_int("output_shape", seq[0]), _check_int("output_shape", seq[1])
-    _check_size("output_shape", rows, cols)
+    _check_size("output_shape", rows, cols, limit)
     return rows, cols
 
 
-def _check_size(name: str, rows: int, cols: int) -> None:
+def _check_size(name: str, rows: int, cols: int, limit: bool = True) -> None:
     if rows <= 0 or cols <= 0:
         raise InvalidArgumentError(f"{name}: output of {rows} x {cols} pixels; need at least 1 x 1")
-    if rows * cols > MAX_OUTPUT_PIXELS:
+    if limit and rows * cols > MAX_OUTPUT_PIXELS:
         raise TooLargeError(f"{name}: output of {rows} x {cols} = {rows * cols} pixels is above the limit of "
                             f"{MAX_OUTPUT_PIXELS}")
 
@@ -466,7 +477,13 @@ def _run_native(src: _Source, rows: int, cols: int, filter: str, border_lin: npt
     """Sample and encode in Rust, straight into the result (or ``out``) where its dtype allows;
     float64 goes through a float32 array. ``one(core, border, cval, ewa_rule, dst, scale)``
     fills dst, (rows * cols, channels) of one texture, with the values of that texture."""
-    textures = src.textures(mipmaps)
+    return _native_into(src, [t._core for t in src.textures(mipmaps)], rows, cols, filter, border_lin, out, one)
+
+
+def _native_into(src: _Source, cores: List[_parvo.TextureCore], rows: int, cols: int, filter: str,
+                 border_lin: npt.NDArray[np.float64], out: Optional[AnyArray],
+                 one: Callable[[_parvo.TextureCore, _Pad4, _Pad4, bool, AnyArray, float], None]) -> AnyArray:
+    """:func:`_run_native` with the textures of ``src.groups()`` given (parvo.dask's window textures)."""
     shape: Tuple[int, ...] = (rows, cols) if src.grey2d else (rows, cols, src.channels)
     dtype = src.dtype if out is None else out.dtype
     kind = dtype if dtype in _NATIVE_DTYPES else np.dtype(np.float32)
@@ -477,9 +494,9 @@ def _run_native(src: _Source, rows: int, cols: int, filter: str, border_lin: npt
     else:
         result = np.empty(shape, kind)
     groups = src.groups()
-    tex = dict(zip(groups, textures))
+    core = dict(zip(groups, cores))
     _fill_groups(groups, result.reshape(rows * cols, src.channels), lambda a, b, dst: one(
-        tex[a, b]._core, _pad4(border_lin[a:b]), _pad4(border_lin[a:b]), ewa_rule, dst, scale))
+        core[a, b], _pad4(border_lin[a:b]), _pad4(border_lin[a:b]), ewa_rule, dst, scale))
     if out is not None and result is not out:
         np.copyto(out, result, casting="unsafe")
         return out
@@ -878,16 +895,38 @@ def warp_affine(image: Any, A: npt.ArrayLike, output_shape: Optional[Sequence[in
     return _warp(image, A, output_shape, inverse_map, filter, border, cval, srgb, out, sp, affine=True)
 
 
-def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, border: Any, cval: Any,
-          srgb: Any, out: Any, sampler: _SamplerParams, *, affine: bool) -> AnyArray:
+class _WarpPlan:
+    """Everything a homography warp decides before it samples (``_warp`` and parvo.dask)."""
+
+    __slots__ = ("filter", "wrap", "reflect", "rows", "cols", "cval", "back", "mlist", "side", "derivatives",
+                 "mipmaps", "sampler")
+
+    def __init__(self, filter: str, wrap: str, reflect: bool, rows: int, cols: int, cval: npt.NDArray[np.float64],
+                 back: npt.NDArray[np.float64], side: float, derivatives: bool, mipmaps: bool,
+                 sampler: _SamplerParams) -> None:
+        self.filter, self.wrap, self.reflect, self.rows, self.cols = filter, wrap, reflect, rows, cols
+        self.cval, self.back, self.side, self.derivatives, self.mipmaps = cval, back, side, derivatives, mipmaps
+        self.mlist = [[float(x) for x in r] for r in back]
+        self.sampler = sampler
+
+    def run(self, core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray,
+            scale: float, window: Optional[Tuple[int, int, int, int]] = None) -> None:
+        """One texture's channels of the warp (or of its ``window``, (row0, col0, rows, cols)) into dst."""
+        core.warp_projective((self.mlist, self.rows, self.cols, self.side),
+                             self.sampler.core(self.filter, self.wrap, self.wrap, border), self.derivatives,
+                             (cv4, ewa_rule, self.reflect), dst, scale=scale, window=window)
+
+
+def _plan_warp(src: _Source, m: Any, output_shape: Any, inverse_map: Any, filter: Any, border: Any, cval: Any,
+               out: Any, sampler: _SamplerParams, *, affine: bool, limit: bool = True
+               ) -> Tuple[_WarpPlan, Optional[AnyArray]]:
     name = "A" if affine else "H"
-    src = _source(image, srgb)
     filt = _check_filter(filter)
     wrap, reflect = _check_border(border)
     if not isinstance(inverse_map, (bool, np.bool_)):
         raise TypeError(f"inverse_map: expected True or False, got {type(inverse_map).__name__}")
     mat = _matrix(name, m, affine)
-    rows, cols = _output_shape(output_shape, src)
+    rows, cols = _output_shape(output_shape, src, limit)
     o = _check_out(out, rows, cols, src)
     cv = _cval(cval, src)
     inv = np.asarray(np.linalg.inv(mat), dtype=np.float64)
@@ -898,13 +937,16 @@ def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, 
     derivs = filt not in _POINT_FILTERS
     rho = _projective_rho_max(back, rows, cols, src.width, src.height) if derivs else None
     side = _image_side(fwd, src.width, src.height)
-    mlist = [[float(x) for x in r] for r in back]
-    direct = _direct_bilinear(src, rows, cols, filt, wrap, reflect, cv, mlist, side, o)
+    plan = _WarpPlan(filt, wrap, reflect, rows, cols, cv, back, side, derivs, _needs_mipmaps(filt, rho), sampler)
+    return plan, o
+
+
+def _warp(image: Any, m: Any, output_shape: Any, inverse_map: Any, filter: Any, border: Any, cval: Any,
+          srgb: Any, out: Any, sampler: _SamplerParams, *, affine: bool) -> AnyArray:
+    src = _source(image, srgb)
+    plan, o = _plan_warp(src, m, output_shape, inverse_map, filter, border, cval, out, sampler, affine=affine)
+    direct = _direct_bilinear(src, plan.rows, plan.cols, plan.filter, plan.wrap, plan.reflect, plan.cval,
+                              plan.mlist, plan.side, o)
     if direct is not None:
         return direct
-    sp = sampler
-
-    def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-        core.warp_projective((mlist, rows, cols, side), sp.core(filt, wrap, wrap, border), derivs,
-                             (cv4, ewa_rule, reflect), dst, scale=scale)
-    return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, rho), o, one)
+    return _run_native(src, plan.rows, plan.cols, plan.filter, plan.cval, plan.mipmaps, o, plan.run)

@@ -117,3 +117,156 @@ def test_native_window_checks_are_errors_not_crashes():
         parvo._parvo.pyramid_downsample_window(src, (0, 0), (4, 4), "box", (1, 1, 4, 4))
     with pytest.raises(ValueError, match="dtype"):
         parvo._parvo.pyramid_encode(src, "int8", False)
+
+
+# ---------------------------------------------------------------------------------------------
+# Warps: chunked == in-memory, bit for bit
+# ---------------------------------------------------------------------------------------------
+
+def _src(shape, dtype, seed=0):
+    """Smooth structure plus noise (so that every filter's weights show), in the dtype's range."""
+    rng = np.random.default_rng(seed)
+    h, w = shape[:2]
+    c = 1 if len(shape) == 2 else shape[2]
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float64)
+    base = np.stack([0.5 + 0.5 * np.sin(xx / (3 + k) + yy / (5 + 2 * k)) for k in range(c)], axis=-1)
+    v = np.clip(0.7 * base + 0.3 * rng.random((h, w, c)), 0, 1)
+    if np.dtype(dtype).kind == "u":
+        v = np.round(v * np.iinfo(dtype).max).astype(dtype)
+    else:
+        v = v.astype(dtype)
+    return v[:, :, 0] if len(shape) == 2 else v
+
+
+def _rot(deg, scale, cx, cy, tx, ty):
+    """Output -> source: rotate by deg and scale by `scale` about the output (tx, ty) -> source (cx, cy)."""
+    t = np.radians(deg)
+    c, s = np.cos(t) * scale, np.sin(t) * scale
+    return np.array([[c, -s, cx - c * tx + s * ty], [s, c, cy - s * tx - c * ty], [0, 0, 1.0]])
+
+
+WARPS = {
+    # name: (output -> source map, output shape)
+    "shrink2": (np.array([[2.0, 0, 0.5], [0, 2.0, 0.5], [0, 0, 1]]), (60, 70)),
+    "shrink32": (np.array([[32.0, 0, 15.5], [0, 32.0, 15.5], [0, 0, 1]]), (9, 11)),
+    "rotate": (_rot(23, 1.7, 150, 110, 35, 30), (61, 73)),
+    "perspective": (np.array([[1.1, 0.35, 4.0], [0.05, 1.4, 2.0], [0.0002, 0.0035, 1.0]]), (66, 80)),
+    "magnify": (_rot(-10, 0.4, 60, 50, 40, 40), (70, 90)),
+}
+
+
+def _both(img, warp, chunks, src_chunks=(37, 53), **kw):
+    m, shape = WARPS[warp]
+    want = parvo.warp_perspective(img, m, shape, inverse_map=True, **kw)
+    sc = src_chunks if img.ndim == 2 else (*src_chunks, -1)
+    got = pd.warp_perspective(da.from_array(img, chunks=sc), m, shape, inverse_map=True, chunks=chunks, **kw)
+    return want, got.compute()
+
+
+def _same(a, b, what):
+    assert a.shape == b.shape and a.dtype == b.dtype, (what, a.shape, b.shape, a.dtype, b.dtype)
+    if a.dtype.kind == "f":
+        ok = np.array_equal(a.view(np.uint32 if a.dtype == np.float32 else np.uint64),
+                            b.view(np.uint32 if b.dtype == np.float32 else np.uint64))
+    else:
+        ok = np.array_equal(a, b)
+    assert ok, f"{what}: {np.count_nonzero(a != b)} of {a.size} values differ, max {np.max(np.abs(a.astype(float) - b))}"
+
+
+FILTERS_CHUNKED = [f for f in parvo.FILTERS if f != "sat"]
+IMG_RGB8 = _src((300, 320, 3), np.uint8, 1)
+
+
+@pytest.mark.parametrize("filter", FILTERS_CHUNKED)
+@pytest.mark.parametrize("border", parvo.warp.BORDERS)
+def test_every_filter_and_border_chunked_equals_in_memory(filter, border):
+    for warp in ("shrink2", "perspective"):
+        kw = dict(filter=filter, border=border, cval=(10, 200, 30), spp=4)
+        if filter == "bilinear":
+            # The in-memory uint8 bilinear warp samples the array where it lies (the same bytes for
+            # RGB as the texture path); compare with the texture path, which the chunks take.
+            m, shape = WARPS[warp]
+            want = parvo.warp_perspective(parvo.Texture(IMG_RGB8, True, mipmaps=False), m, shape, inverse_map=True,
+                                          **kw)
+            got = pd.warp_perspective(da.from_array(IMG_RGB8, chunks=(37, 53, -1)), m, shape, inverse_map=True,
+                                      chunks=(17, 23), **kw).compute()
+            _same(want, got, f"{filter} {border} {warp}")
+            direct = parvo.warp_perspective(IMG_RGB8, m, shape, inverse_map=True, **kw)
+            _same(direct, got, f"{filter} {border} {warp} (direct uint8 path)")
+            continue
+        want, got = _both(IMG_RGB8, warp, (17, 23), **kw)
+        _same(want, got, f"{filter} {border} {warp}")
+
+
+DTYPE_CASES = [
+    ((280, 300), np.uint8, None),  # grey 2-D
+    ((280, 300, 4), np.uint16, None),  # RGBA 16-bit
+    ((280, 300, 2), np.float32, None),  # grey + alpha: two grey textures
+    ((280, 300, 3), np.float64, None),  # float64 in and out
+    ((280, 300, 5), np.uint8, None),  # 5 channels: a 4-channel and a 1-channel texture
+    ((280, 300, 3), np.uint8, False),  # RGB filtered as stored
+]
+
+
+@pytest.mark.parametrize("warp", list(WARPS))
+@pytest.mark.parametrize("shape,dtype,srgb", DTYPE_CASES)
+@pytest.mark.parametrize("filter", ["aniso", "trilinear", "ewa"])
+def test_dtypes_warps_and_chunkings_chunked_equal_in_memory(shape, dtype, srgb, warp, filter):
+    img = _src(shape, dtype, seed=len(shape) + 7)
+    for chunks, src_chunks in [((19, 29), (41, 64)), (32, (100, 300)), (1000, (280, 300))]:
+        want, got = _both(img, warp, chunks, src_chunks, filter=filter, border="reflect" if warp == "rotate" else
+                          "wrap", srgb=srgb, max_aniso=8)
+        _same(want, got, f"{shape} {dtype} {warp} {filter} chunks {chunks}/{src_chunks}")
+
+
+def test_big_shrink_reads_windows_not_the_image():
+    """A 1/32 shrink of a 2048 x 2048 image into 64 x 64 chunks: every chunk's window texture holds
+    a few coarse-level windows, not level 0."""
+    img = _src((2048, 2048, 3), np.uint8, 3)
+    m = np.array([[32.0, 0, 15.5], [0, 32.0, 15.5], [0, 0, 1]])
+    src = pd._source_of(None, img.dtype, img.shape, None)
+    plan, _ = pd._plan_warp(src, m, (64, 64), True, "aniso", "constant", 0, None, pd._SamplerParams(), affine=True)
+    rects = pd._reach(plan, 2048, 2048, 12, (0, 0, 16, 16))
+    assert all(r[2] == 0 for r in rects[:3]), rects  # levels 0..2 not read (lambda is 5)
+    held = sum(r[2] * r[3] for r in rects)
+    assert held < 4 * 16 * 16 + 12 * 4096, (held, rects)
+    got = pd.warp_affine(da.from_array(img, chunks=(512, 512, 3)), m, (64, 64), inverse_map=True, chunks=16)
+    _same(parvo.warp_affine(img, m, (64, 64), inverse_map=True), got.compute(), "1/32 shrink")
+
+
+def test_warp_affine_matches_warp_perspective_path():
+    img = _src((100, 120, 3), np.uint8, 4)
+    a = np.array([[0.8, 0.3, 10.0], [-0.2, 1.2, 5.0]])
+    want = parvo.warp_affine(img, a, (90, 100))
+    got = pd.warp_affine(da.from_array(img, chunks=(33, 40, 3)), a, (90, 100), chunks=(21, 34)).compute()
+    _same(want, got, "affine")
+
+
+def test_on_a_local_cluster():
+    distributed = pytest.importorskip("distributed")
+    img = _src((400, 420, 3), np.uint8, 5)
+    m, shape = WARPS["perspective"]
+    want = parvo.warp_perspective(img, m, shape, inverse_map=True)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  memory_limit="2GiB") as cluster, distributed.Client(cluster) as client:
+        arr = da.from_array(img, chunks=(128, 128, 3))
+        got = client.compute(pd.warp_perspective(arr, m, shape, inverse_map=True, chunks=(32, 40))).result()
+    _same(want, got, "LocalCluster")
+
+
+def test_warp_arguments_are_checked():
+    img = da.zeros((16, 16, 3), dtype=np.uint8)
+    eye = np.eye(3)
+    with pytest.raises(TypeError, match="image: expected a dask"):
+        pd.warp_perspective(np.zeros((4, 4)), eye, (4, 4))
+    with pytest.raises(ValueError, match="filter: 'sat'"):
+        pd.warp_perspective(img, eye, (4, 4), filter="sat")
+    with pytest.raises(ValueError, match="H"):
+        pd.warp_perspective(img, np.zeros((3, 3)), (4, 4))
+    with pytest.raises(ValueError, match="chunks"):
+        pd.warp_perspective(img, eye, (4, 4), chunks=-3)
+    with pytest.raises(ValueError, match="border"):
+        pd.warp_affine(img, eye[:2], (4, 4), border="mirror")
+    # Larger than one in-memory warp may be: accepted, lazily.
+    big = pd.warp_affine(da.zeros((16, 16), dtype=np.uint8), [[1e-3, 0, 0], [0, 1e-3, 0]], (20000, 20000))
+    assert big.shape == (20000, 20000) and big.dtype == np.uint8

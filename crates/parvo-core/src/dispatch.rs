@@ -58,7 +58,7 @@ impl Texture {
     }
 
     fn simd_supported(&self, sampler: &Sampler) -> bool {
-        let total = self.levels().last().map(|l| l.offset as u64 + l.width as u64 * l.height as u64).unwrap_or(0);
+        let total = self.stored_texels() as u64;
         let format = match self.texels() {
             // Grey (one byte per texel): the 1-byte fetch reads 32-bit words, so at least one.
             Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && total >= 4),
@@ -163,7 +163,9 @@ impl Texture {
                 let bilinear = sampler.filter.reconstruction() == Reconstruction::Bilinear;
                 let plan = Plan {
                     texels: d,
-                    offsets: self.levels().iter().map(|l| l.offset as i32).collect(),
+                    offsets: self.levels().iter().map(|l| l.base() as i32).collect(),
+                    strides: self.is_window().then(|| self.levels().iter().map(|l| l.stride as i32).collect()),
+                    texel_count: self.stored_texels() as i32,
                     w0: self.width() as i32,
                     h0: self.height() as i32,
                     q: q as i32,

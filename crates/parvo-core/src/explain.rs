@@ -161,7 +161,7 @@ impl WithKernel for Explainer {
                         if out.len() == self.max_entries {
                             break 'rows;
                         }
-                        let idx = lv.offset + j as usize * lv.w as usize + i as usize;
+                        let idx = lv.index(i as i32, j as i32);
                         out.push(entry(k, TexelSource::Texel { level: 0, i, j }, a * b, idx, self.c));
                     }
                 }
@@ -438,6 +438,6 @@ fn weigh<F: Fetch>(
 fn texel_at<F: Fetch>(k: &Kernel<'_, F>, idx: usize) -> TexelSource {
     let level = k.levels.iter().rposition(|l| l.offset <= idx).unwrap_or(0);
     let lv = &k.levels[level];
-    let r = idx - lv.offset;
-    TexelSource::Texel { level: level as u32, i: (r % lv.w as usize) as u32, j: (r / lv.w as usize) as u32 }
+    let (r, stride) = (idx - lv.offset, lv.stride.max(1) as usize);
+    TexelSource::Texel { level: level as u32, i: lv.x0 + (r % stride) as u32, j: lv.y0 + (r / stride) as u32 }
 }

@@ -352,6 +352,60 @@ impl TextureCore {
         Ok(TextureCore::new(Arc::new(t.map_err(core_err)?)))
     }
 
+    /// A window texture (`Texture::from_windows`) of a `size` (w, h) texture:
+    /// `windows` is, per level, ((h, w, C) stored values of one dtype, (x0, y0)).
+    #[staticmethod]
+    fn from_windows(
+        py: Python<'_>,
+        size: (u32, u32),
+        srgb: bool,
+        windows: Vec<(Bound<'_, PyAny>, (usize, usize))>,
+    ) -> PyResult<Self> {
+        fn gather<'py, T: numpy::Element + Copy + Send>(
+            windows: &[(Bound<'py, PyAny>, (usize, usize))],
+            one: T,
+        ) -> PyResult<Option<(Vec<T>, Vec<parvo_core::pyramid::Rect>, u32)>> {
+            if windows.is_empty() || windows[0].0.extract::<PyReadonlyArray3<'_, T>>().is_err() {
+                return Ok(None);
+            }
+            let mut data = Vec::new();
+            let mut rects = Vec::new();
+            let mut channels = 0;
+            for (k, (a, (x0, y0))) in windows.iter().enumerate() {
+                let a = a.extract::<PyReadonlyArray3<'_, T>>().map_err(|_| {
+                    arg_err(format!("windows: window {k} is not a 3-D array of the first window's dtype"))
+                })?;
+                let [h, w, c] = [a.shape()[0], a.shape()[1], a.shape()[2]];
+                if k > 0 && c != channels as usize {
+                    return Err(arg_err(format!("windows: window {k} has {c} channels, window 0 {channels}")));
+                }
+                channels = c as u32;
+                let v = a.as_slice().map_err(|_| arg_err(format!("windows: window {k} is not C-contiguous")))?;
+                if c == 3 {
+                    // Stored as the texture stores RGB: padded to RGBA.
+                    data.extend(v.chunks_exact(3).flat_map(|t| [t[0], t[1], t[2], one]));
+                } else {
+                    data.extend_from_slice(v);
+                }
+                rects.push(parvo_core::pyramid::Rect { x0: *x0, y0: *y0, w, h });
+            }
+            Ok(Some((data, rects, channels)))
+        }
+        let (w, h) = size;
+        let t = if let Some((d, r, c)) = gather::<u8>(&windows, 255)? {
+            guarded(py, || Texture::from_windows(w, h, c, srgb, parvo_core::Texels::U8(d), &r))?
+        } else if let Some((d, r, c)) = gather::<u16>(&windows, 65535)? {
+            guarded(py, || Texture::from_windows(w, h, c, srgb, parvo_core::Texels::U16(d), &r))?
+        } else if let Some((d, r, c)) = gather::<f32>(&windows, 1.0)? {
+            guarded(py, || Texture::from_windows(w, h, c, srgb, parvo_core::Texels::F32(d), &r))?
+        } else {
+            return Err(pyo3::exceptions::PyTypeError::new_err(
+                "windows: expected (array, (x0, y0)) pairs of 3-D uint8, uint16 or float32 arrays",
+            ));
+        };
+        Ok(TextureCore::new(Arc::new(t.map_err(core_err)?)))
+    }
+
     #[staticmethod]
     #[pyo3(signature = (path, srgb, mip_filter, max_texels, mipmaps=true))]
     fn open(
@@ -478,7 +532,9 @@ impl TextureCore {
     /// (float32: encoded values times `scale`); `outside.2` (reflect) folds source
     /// points as numpy's `reflect` border (parvo_core::warp::reflect_coords).
     /// Returns the stats dict.
-    #[pyo3(signature = (proj, sampler, derivatives, outside, out, scale=1.0))]
+    /// `window` (row0, col0, rows, cols): only that rectangle of the output
+    /// (`out` holds rows x cols pixels; `parvo_core::warp::warp_projective_rect`).
+    #[pyo3(signature = (proj, sampler, derivatives, outside, out, scale=1.0, window=None))]
     #[allow(clippy::too_many_arguments)]
     fn warp_projective<'py>(
         &self,
@@ -489,10 +545,15 @@ impl TextureCore {
         outside: Outside,
         out: Bound<'py, PyAny>,
         scale: f32,
+        window: Option<(u32, u32, u32, u32)>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let p = warp_params(proj, sampler.inner, derivatives, outside);
         let t = &self.inner;
-        let st = with_output(py, &out, scale, |o| parvo_core::warp::warp_projective(t, &p, o))?;
+        let rect = match window {
+            Some((row0, col0, rows, cols)) => parvo_core::warp::OutputRect { row0, col0, rows, cols },
+            None => parvo_core::warp::OutputRect::whole(&p),
+        };
+        let st = with_output(py, &out, scale, |o| parvo_core::warp::warp_projective_rect(t, &p, rect, o))?;
         stats_dict(py, &st, None)
     }
 

@@ -579,7 +579,7 @@ mod ewa_tests {
         let levels: Vec<LevelView> = t
             .levels()
             .iter()
-            .map(|l| LevelView { w: l.width as i32, h: l.height as i32, wf: l.width as f32, hf: l.height as f32, offset: l.offset })
+            .map(LevelView::of)
             .collect();
         let k = Kernel { f: One, levels, s: &s, sat: None };
         for (a, b) in [([3.0, 0.5], [-0.2, 1.0]), ([0.1, 0.0], [0.0, 0.1]), ([40.0, 30.0], [1.0, -1.0]), ([0.0; 2], [0.0; 2])] {

@@ -78,7 +78,36 @@ pub(crate) struct LevelView {
     pub h: i32,
     pub wf: f32,
     pub hf: f32,
+    /// Storage index of texel (0, 0) and texels per stored row (a window
+    /// texture's level stores a rectangle of it: see `texture::Level`).
+    pub base: isize,
+    pub stride: isize,
+    /// The first stored texel: its storage index and (i, j).
     pub offset: usize,
+    pub x0: u32,
+    pub y0: u32,
+}
+
+impl LevelView {
+    pub(crate) fn of(l: &crate::texture::Level) -> LevelView {
+        LevelView {
+            w: l.width as i32,
+            h: l.height as i32,
+            wf: l.width as f32,
+            hf: l.height as f32,
+            base: l.base(),
+            stride: l.stride as isize,
+            offset: l.offset,
+            x0: l.x0,
+            y0: l.y0,
+        }
+    }
+
+    /// The storage index of texel (i, j), i, j >= 0.
+    #[inline(always)]
+    pub(crate) fn index(&self, i: i32, j: i32) -> usize {
+        (self.base + j as isize * self.stride + i as isize) as usize
+    }
 }
 
 #[inline(always)]
@@ -157,7 +186,7 @@ impl<F: Fetch> Kernel<'_, F> {
         if i < 0 || j < 0 {
             self.s.border
         } else {
-            self.f.fetch(lv.offset + j as usize * lv.w as usize + i as usize)
+            self.f.fetch(lv.index(i, j))
         }
     }
 
@@ -389,16 +418,7 @@ pub(crate) fn sample<R: Recorder>(
 }
 
 pub(crate) fn level_views(tex: &Texture) -> Vec<LevelView> {
-    tex.levels()
-        .iter()
-        .map(|l| LevelView {
-            w: l.width as i32,
-            h: l.height as i32,
-            wf: l.width as f32,
-            hf: l.height as f32,
-            offset: l.offset,
-        })
-        .collect()
+    tex.levels().iter().map(LevelView::of).collect()
 }
 
 /// Samples per parallel task: large enough to amortise scheduling, small enough to balance.

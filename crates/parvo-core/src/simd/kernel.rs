@@ -68,7 +68,9 @@ pub(crate) struct Lv<L: Lanes> {
     pub h: L::I,
     pub wf: L::F,
     pub hf: L::F,
+    /// Texel (i, j) is at off + j stride + i (stride = w but in a window texture).
     pub off: L::I,
+    pub stride: L::I,
 }
 
 /// Per-call constants.
@@ -80,6 +82,12 @@ pub(crate) struct K<L: Lanes> {
     pub lut: *const f32,
     pub offsets: *const i32,
     pub offs: L::Offs,
+    /// A window texture's texels per stored row of each level (null otherwise).
+    pub strides: *const i32,
+    pub sts: L::Offs,
+    /// A window texture: every index is clamped to its storage, [0, `last_texel`].
+    pub windowed: bool,
+    pub last_texel: L::I,
     /// Both sides are powers of two (so are all level sides): repeat is a mask.
     pub pow2: bool,
     pub w0: L::I,
@@ -285,6 +293,10 @@ pub(crate) unsafe fn make_k<L: Lanes, S: Spec>(p: &Plan<'_>) -> K<L> {
         },
         offsets: p.offsets.as_ptr(),
         offs: L::offs(&p.offsets),
+        strides: p.strides.as_ref().map_or(std::ptr::null(), |v| v.as_ptr()),
+        sts: L::offs(p.strides.as_deref().unwrap_or(&p.offsets)),
+        windowed: p.strides.is_some(),
+        last_texel: L::splati(p.texel_count - 1),
         pow2: pow2(p),
         w0: L::splati(p.w0),
         h0: L::splati(p.h0),
@@ -408,7 +420,8 @@ pub(crate) unsafe fn level<L: Lanes>(k: &K<L>, d: L::I) -> Lv<L> {
     let one = L::splati(1);
     let w = L::maxi(L::srlv(k.w0, d), one);
     let h = L::maxi(L::srlv(k.h0, d), one);
-    Lv { w, h, wf: L::cvt(w), hf: L::cvt(h), off: L::level_off(&k.offs, k.offsets, d) }
+    let stride = if k.windowed { L::level_off(&k.sts, k.strides, d) } else { w };
+    Lv { w, h, wf: L::cvt(w), hf: L::cvt(h), off: L::level_off(&k.offs, k.offsets, d), stride }
 }
 
 /// `Wrap::reduce`.
@@ -481,6 +494,8 @@ unsafe fn code16<L: Lanes, S: Spec>(k: &K<L>, code: L::I) -> L::F {
 #[inline(always)]
 unsafe fn texel<L: Lanes, S: Spec>(k: &K<L>, row: L::I, i: L::I, j: L::I, active: L::M) -> [L::F; 4] {
     let idx = L::addi(row, i);
+    // A window texture: a texel outside the windows reads a wrong value, never outside storage.
+    let idx = if k.windowed { L::mini(L::maxi(idx, L::splati(0)), k.last_texel) } else { idx };
     let b = if k.border_on { L::lti(L::ori(i, j), L::splati(0)) } else { L::mask(false) };
     let m = L::andnot(active, b);
     if !L::any(m) {
@@ -605,8 +620,8 @@ pub(crate) unsafe fn recon<L: Lanes, S: Spec>(k: &K<L>, lv: &Lv<L>, u: L::F, v: 
         let i1w = wrap::<L, S>(k.wu, k.pow2, L::addi(i0, one), lv.w);
         let j0w = wrap::<L, S>(k.wv, k.pow2, j0, lv.h);
         let j1w = wrap::<L, S>(k.wv, k.pow2, L::addi(j0, one), lv.h);
-        let r0 = L::addi(lv.off, L::muli(j0w, lv.w));
-        let r1 = L::addi(lv.off, L::muli(j1w, lv.w));
+        let r0 = L::addi(lv.off, L::muli(j0w, lv.stride));
+        let r1 = L::addi(lv.off, L::muli(j1w, lv.stride));
         let (c00, c10, c01, c11) = if S::F == GREY8 || S::F == GREY16 {
             // Grey bytes / 16-bit words: where i1 is i0 + 1 (not at a wrap seam, a
             // clamped edge or the border) both texels of a row are in one word.
@@ -629,7 +644,7 @@ pub(crate) unsafe fn recon<L: Lanes, S: Spec>(k: &K<L>, lv: &Lv<L>, u: L::F, v: 
         let i = L::cvtt(L::floor(L::mul(u, lv.wf)));
         let j = L::cvtt(L::floor(L::mul(v, lv.hf)));
         let (iw, jw) = (wrap::<L, S>(k.wu, k.pow2, i, lv.w), wrap::<L, S>(k.wv, k.pow2, j, lv.h));
-        texel::<L, S>(k, L::addi(lv.off, L::muli(jw, lv.w)), iw, jw, active)
+        texel::<L, S>(k, L::addi(lv.off, L::muli(jw, lv.stride)), iw, jw, active)
     }
 }
 

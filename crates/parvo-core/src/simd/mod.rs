@@ -57,8 +57,13 @@ pub(crate) struct Plan<'a> {
     /// The whole pyramid, one little-endian RGBA word per texel (one byte for
     /// grey); four little-endian 16-bit or 32-bit float channels per `scalar`.
     pub texels: &'a [u8],
-    /// First texel of each level.
+    /// Storage index of texel (0, 0) of each level.
     pub offsets: Vec<i32>,
+    /// A window texture's texels per stored row of each level (None: each
+    /// level is whole, its width).
+    pub strides: Option<Vec<i32>>,
+    /// Texels in storage.
+    pub texel_count: i32,
     pub w0: i32,
     pub h0: i32,
     /// Index of the last level.

@@ -24,7 +24,7 @@ pub(super) fn build<S: mip::LinearSource>(
     let mut levels = Vec::with_capacity(sizes.len());
     let mut offset = 0usize;
     for &(w, h) in &sizes {
-        levels.push(Level { width: w, height: h, offset });
+        levels.push(Level::whole(w, h, offset));
         offset += w as usize * h as usize;
     }
     let total = offset * stored as usize;
@@ -63,6 +63,7 @@ pub(super) fn build<S: mip::LinearSource>(
             })),
         },
         sat: std::sync::OnceLock::new(),
+        windowed: false,
     };
     debug_assert_eq!(sample_type, tex.sample_type);
     // Level 1 is filtered from level 0 decoded on the fly; each later level from the

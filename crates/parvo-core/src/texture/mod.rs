@@ -38,8 +38,26 @@ pub enum SampleType {
 pub struct Level {
     pub width: u32,
     pub height: u32,
-    /// Index of the level's first texel (in texels, not scalars).
+    /// Index of the level's first stored texel (in texels, not scalars).
     pub offset: usize,
+    /// The stored rectangle of the level: all of it, except in a window
+    /// texture ([`Texture::from_windows`]); `stride` texels per stored row.
+    pub x0: u32,
+    pub y0: u32,
+    pub stride: u32,
+}
+
+impl Level {
+    pub(crate) fn whole(width: u32, height: u32, offset: usize) -> Level {
+        Level { width, height, offset, x0: 0, y0: 0, stride: width }
+    }
+
+    /// The storage index of texel (0, 0), which a window may not hold: texel
+    /// (i, j) is at `base + j stride + i`.
+    #[must_use]
+    pub fn base(&self) -> isize {
+        self.offset as isize - (self.y0 as isize * self.stride as isize + self.x0 as isize)
+    }
 }
 
 /// Limits that keep hostile or accidental input harmless.
@@ -87,6 +105,8 @@ pub struct Texture {
     texels: Texels,
     /// Level-0 summed-area table, built by the first `sat` sample.
     sat: std::sync::OnceLock<SatTable>,
+    /// The levels hold windows of a larger texture ([`Texture::from_windows`]).
+    windowed: bool,
 }
 
 /// Number of leading channels that carry colour (and so are sRGB-encoded):
@@ -196,6 +216,82 @@ impl Texture {
         build::build(width, height, channels, SampleType::F32, Level0::Linear(lin), &src, opts)
     }
 
+    /// A texture that stores only windows of the levels of a larger one (the
+    /// `width` x `height` "whole" texture, with `rects.len()` levels: 1, or
+    /// all of [`level_sizes`]): level k holds the rectangle `rects[k]` of the
+    /// whole level k (an empty rectangle for a level never read), its
+    /// texels in `texels`, level after level, in the stored format
+    /// ([`crate::pyramid::encode_linear`]). Level sizes, wraps and lods are
+    /// those of the whole texture, so sampling gives what the whole texture
+    /// gives, bit for bit, wherever every texel a filter reads lies in the
+    /// windows; a read outside them is a caller's error (the result is then
+    /// wrong, never a read outside the storage). `sat` cannot be sampled
+    /// (its table needs the whole of level 0).
+    pub fn from_windows(
+        width: u32,
+        height: u32,
+        channels: u32,
+        srgb: bool,
+        texels: Texels,
+        rects: &[Rect],
+    ) -> Result<Texture> {
+        check_shape(width, height, channels, (width as usize) * (height as usize) * channels as usize, &Limits {
+            max_texels: u64::MAX,
+        })?;
+        let sizes = level_sizes(width, height);
+        if rects.len() != 1 && rects.len() != sizes.len() {
+            return Err(Error::arg(
+                "rects",
+                format!("{} rectangles; a {width}x{height} texture has 1 or {} levels", rects.len(), sizes.len()),
+            ));
+        }
+        let stored = stored_channels(channels);
+        let mut levels = Vec::with_capacity(rects.len());
+        let mut offset = 0usize;
+        for (k, (r, &(w, h))) in rects.iter().zip(&sizes).enumerate() {
+            if !Rect::full(w as usize, h as usize).contains(r) {
+                return Err(Error::arg("rects", format!("rects[{k}] = {r:?} is not inside level {k} ({w}x{h})")));
+            }
+            let n = r.w * r.h;
+            levels.push(Level { width: w, height: h, offset, x0: r.x0 as u32, y0: r.y0 as u32, stride: r.w as u32 });
+            offset += n;
+        }
+        let (len, sample_type) = match &texels {
+            Texels::U8(d) => (d.len(), SampleType::U8),
+            Texels::U16(d) => (d.len(), SampleType::U16),
+            Texels::F32(d) => (d.len(), SampleType::F32),
+        };
+        if len != offset * stored as usize {
+            return Err(Error::arg(
+                "texels",
+                format!("{len} values; the rectangles hold {offset} texels of {stored} stored channels"),
+            ));
+        }
+        if let Texels::F32(d) = &texels {
+            if let Some(i) = first_non_finite(d) {
+                return Err(Error::arg("texels", format!("value {} at flat index {i} is not finite", d[i])));
+            }
+        }
+        Ok(Texture {
+            width,
+            height,
+            channels,
+            stored,
+            srgb,
+            sample_type,
+            levels,
+            texels,
+            sat: std::sync::OnceLock::new(),
+            windowed: true,
+        })
+    }
+
+    /// Whether the levels hold windows of a larger texture ([`Texture::from_windows`]).
+    #[must_use]
+    pub fn is_window(&self) -> bool {
+        self.windowed
+    }
+
     pub fn width(&self) -> u32 {
         self.width
     }
@@ -223,6 +319,16 @@ impl Texture {
     pub fn texels(&self) -> &Texels {
         &self.texels
     }
+    /// Texels in storage (every level's, or every window's).
+    #[must_use]
+    pub fn stored_texels(&self) -> usize {
+        let n = match &self.texels {
+            Texels::U8(d) => d.len(),
+            Texels::U16(d) => d.len(),
+            Texels::F32(d) => d.len(),
+        };
+        n / self.stored as usize
+    }
     /// Bytes of texel storage for the whole pyramid.
     #[must_use]
     pub fn storage_bytes(&self) -> usize {
@@ -238,6 +344,9 @@ impl Texture {
         let lv = *self.levels.get(k).ok_or_else(|| {
             Error::arg("level", format!("level {k} out of range; this texture has levels 0..={}", self.levels.len() - 1))
         })?;
+        if self.windowed {
+            return Err(Error::arg("level", "a window texture holds parts of its levels only"));
+        }
         let n = lv.width as usize * lv.height as usize;
         let c = self.channels as usize;
         let mut out = vec![0.0; n * c];
@@ -281,6 +390,9 @@ impl Texture {
     /// The level-0 summed-area table, built on first use (an error if its memory
     /// cannot be allocated).
     pub fn sat_table(&self) -> Result<&SatTable> {
+        if self.windowed {
+            return Err(Error::arg("filter", "sat needs the whole of level 0; a window texture cannot sample it"));
+        }
         let cell = &self.sat;
         if let Some(t) = cell.get() {
             return Ok(t);

@@ -110,6 +110,8 @@ unsafe fn direct_setup<const F: u8, const D: u8, const A: bool, const C: usize>(
     let plan = Plan {
         texels: d.data,
         offsets: vec![0],
+        strides: None,
+        texel_count: (d.width as usize * d.height as usize) as i32,
         w0: d.width as i32,
         h0: d.height as i32,
         q: 0,

@@ -245,10 +245,6 @@ pub(crate) fn homography_jacobian(m: &[[f64; 3]; 3], col: f64, row: f64) -> Opti
     ])
 }
 
-fn check(tex: &Texture, p: &WarpParams, out_len: usize) -> Result<()> {
-    check_params(p, tex.channels(), out_len)
-}
-
 fn check_params(p: &WarpParams, channels: u32, out_len: usize) -> Result<()> {
     p.sampler.validate()?;
     if p.map.iter().flatten().any(|x| !x.is_finite()) {
@@ -471,7 +467,37 @@ fn out_len(out: &WarpOutput<'_>) -> usize {
 /// Warp `tex` through the projective map of `p` into `out`, in parallel over
 /// blocks of output pixels (rayon). Returns the sampler's cost counters.
 pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Result<Stats> {
-    check(tex, p, out_len(&out))?;
+    warp_projective_rect(tex, p, OutputRect::whole(p), out)
+}
+
+/// A rectangle of a warp's output: rows `row0 .. row0 + rows`, columns
+/// `col0 .. col0 + cols`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputRect {
+    pub row0: u32,
+    pub col0: u32,
+    pub rows: u32,
+    pub cols: u32,
+}
+
+impl OutputRect {
+    /// The whole output of `p`.
+    #[must_use]
+    pub fn whole(p: &WarpParams) -> OutputRect {
+        OutputRect { row0: 0, col0: 0, rows: p.rows, cols: p.cols }
+    }
+}
+
+/// The pixels `rect` of [`warp_projective`]'s output (the whole output is
+/// `p.rows` x `p.cols`) into `out`, `rect.rows` x `rect.cols` x channels:
+/// each pixel computed from its own (col, row) in the whole output, so a
+/// warp done rectangle by rectangle (on a window texture of the parts of
+/// `tex` each reads, [`Texture::from_windows`]) equals the whole warp bit for bit.
+pub fn warp_projective_rect(tex: &Texture, p: &WarpParams, rect: OutputRect, out: WarpOutput<'_>) -> Result<Stats> {
+    check_params(&WarpParams { rows: rect.rows, cols: rect.cols, ..*p }, tex.channels(), out_len(&out))?;
+    if (rect.row0 as u64 + rect.rows as u64) > p.rows as u64 || (rect.col0 as u64 + rect.cols as u64) > p.cols as u64 {
+        return Err(Error::arg("window", format!("{rect:?} is not inside the {} x {} output", p.rows, p.cols)));
+    }
     let nm = NormMap::new(&p.map, tex.width(), tex.height(), p.side);
     let f = Filtering {
         sampler: p.sampler,
@@ -481,7 +507,8 @@ pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Re
         reflect: p.reflect,
         backend: p.backend,
     };
-    let cols = p.cols as usize;
+    let cols = rect.cols as usize;
+    let (row0, col0) = (rect.row0 as usize, rect.col0 as usize);
     drive(tex, out, |s, base, n, lin| {
         s.uv.resize(n, [0.0; 2]);
         let nd = if p.derivatives { n } else { 0 };
@@ -494,7 +521,7 @@ pub fn warp_projective(tex: &Texture, p: &WarpParams, out: WarpOutput<'_>) -> Re
             let m = (cols - col).min(n - i);
             let (dx, dy) =
                 if p.derivatives { (&mut s.dx[i..i + m], &mut s.dy[i..i + m]) } else { (&mut [][..], &mut [][..]) };
-            bad += nm.row(row as f64, col, &mut s.uv[i..i + m], dx, dy);
+            bad += nm.row((row0 + row) as f64, col0 + col, &mut s.uv[i..i + m], dx, dy);
             i += m;
         }
         s.bad.clear();

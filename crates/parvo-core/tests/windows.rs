@@ -1,0 +1,116 @@
+//! Window textures (`Texture::from_windows`): levels that hold only a
+//! rectangle of a larger texture's levels sample bit for bit as the whole
+//! texture does wherever the filter stays inside them, on every backend.
+
+use parvo_core::pyramid::Rect;
+use parvo_core::{Backend, Filter, Lod, Sampler, Texels, Texture, TextureOptions, Wrap};
+
+fn noise(n: usize, seed: u32) -> Vec<u8> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(1664525).wrapping_add(1013904223);
+            (s >> 24) as u8
+        })
+        .collect()
+}
+
+/// The window texture of `t` holding `rects` (one per level), copied from its storage.
+fn window_of(t: &Texture, rects: &[Rect]) -> Texture {
+    let sc = t.stored_channels() as usize;
+    fn copy<T: Copy>(d: &[T], t: &Texture, rects: &[Rect], sc: usize) -> Vec<T> {
+        let mut out = Vec::new();
+        for (lv, r) in t.levels().iter().zip(rects) {
+            for y in r.y0..r.y0 + r.h {
+                let a = (lv.offset + y * lv.width as usize + r.x0) * sc;
+                out.extend_from_slice(&d[a..a + r.w * sc]);
+            }
+        }
+        out
+    }
+    let texels = match t.texels() {
+        Texels::U8(d) => Texels::U8(copy(d, t, rects, sc)),
+        Texels::U16(d) => Texels::U16(copy(d, t, rects, sc)),
+        Texels::F32(d) => Texels::F32(copy(d, t, rects, sc)),
+    };
+    Texture::from_windows(t.width(), t.height(), t.channels(), t.srgb(), texels, rects).unwrap()
+}
+
+fn textures() -> Vec<(&'static str, Texture)> {
+    let (w, h) = (96u32, 80u32);
+    let o = |srgb| TextureOptions { srgb, ..Default::default() };
+    let n = (w * h) as usize;
+    let b = noise(n * 4, 3);
+    let wide: Vec<u16> = noise(n * 3 * 2, 5).chunks(2).map(|p| u16::from_le_bytes([p[0], p[1]])).collect();
+    let fl: Vec<f32> = noise(n * 4, 9).iter().map(|&x| x as f32 / 255.0).collect();
+    vec![
+        ("rgba8 srgb", Texture::from_u8(&b, w, h, 4, o(true)).unwrap()),
+        ("rgb8", Texture::from_u8(&b[..n * 3], w, h, 3, o(false)).unwrap()),
+        ("grey8", Texture::from_u8(&b[..n], w, h, 1, o(false)).unwrap()),
+        ("rgb16", Texture::from_u16(&wide, w, h, 3, o(true)).unwrap()),
+        ("rgbaf", Texture::from_f32(&fl, w, h, 4, o(false)).unwrap()),
+        ("ga8", Texture::from_u8(&b[..n * 2], w, h, 2, o(false)).unwrap()),
+    ]
+}
+
+#[test]
+fn windows_sample_as_the_whole_texture() {
+    // Samples around uv (0.5, 0.45) with footprints up to ~6 texels, so the
+    // windows below (the middle of every level, with a margin) hold every read.
+    let m = 64usize;
+    let pts: Vec<[f32; 2]> = (0..m).map(|i| [0.45 + 0.1 * (i % 8) as f32 / 8.0, 0.4 + 0.1 * (i / 8) as f32 / 8.0]).collect();
+    let dx: Vec<[f32; 2]> = (0..m).map(|i| [0.002 + 0.06 * (i % 5) as f32 / 5.0 / 8.0, 0.01 * (i % 3) as f32 / 8.0]).collect();
+    let dy: Vec<[f32; 2]> = (0..m).map(|i| [-0.004 * (i % 4) as f32 / 8.0, 0.003 + 0.05 * (i % 7) as f32 / 7.0 / 8.0]).collect();
+    for (name, t) in textures() {
+        let rects: Vec<Rect> = t
+            .levels()
+            .iter()
+            .map(|l| {
+                let (w, h) = (l.width as usize, l.height as usize);
+                let (x0, x1) = ((w as f32 * 0.25) as usize, ((w as f32 * 0.75).ceil() as usize).min(w));
+                let (y0, y1) = ((h as f32 * 0.2) as usize, ((h as f32 * 0.7).ceil() as usize).min(h));
+                if w <= 8 || h <= 8 {
+                    Rect::full(w, h)
+                } else {
+                    Rect { x0, y0, w: x1 - x0, h: y1 - y0 }
+                }
+            })
+            .collect();
+        let win = window_of(&t, &rects);
+        assert!(win.is_window() && win.stored_texels() < t.stored_texels() / 3, "{name}");
+        for filter in Filter::ALL.iter().copied().filter(|&f| f != Filter::Sat) {
+            for wrap in [Wrap::Repeat, Wrap::ClampToBorder, Wrap::MirroredRepeat] {
+                let mut s = Sampler::new(filter, wrap);
+                s.border = [0.25, 0.5, 0.75, 1.0];
+                for backend in [Backend::Auto, Backend::Scalar] {
+                    let c = t.channels() as usize;
+                    let (mut a, mut b) = (vec![0.0f32; m * c], vec![0.0f32; m * c]);
+                    let lod = Lod::Derivatives { duv_dx: &dx, duv_dy: &dy };
+                    let sa = t.sample_with(&s, &pts, lod, &mut a, backend).unwrap();
+                    let sb = win.sample_with(&s, &pts, lod, &mut b, backend).unwrap();
+                    assert_eq!(t.resolve_backend(&s, backend), win.resolve_backend(&s, backend), "{name} {filter}");
+                    for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                        assert_eq!(x.to_bits(), y.to_bits(), "{name} {filter} {wrap} {backend:?} value {i}: {x} vs {y}");
+                    }
+                    assert_eq!(sa, sb, "{name} {filter} {wrap}: the counters");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn window_textures_check_their_rectangles_and_refuse_sat() {
+    let t = Texture::from_u8(&noise(16 * 16 * 4, 1), 16, 16, 4, TextureOptions::default()).unwrap();
+    let bad = Texture::from_windows(16, 16, 4, false, Texels::U8(vec![0; 4]), &[Rect { x0: 15, y0: 0, w: 2, h: 1 }]);
+    assert!(bad.unwrap_err().to_string().contains("rects[0]"));
+    let short = Texture::from_windows(16, 16, 4, false, Texels::U8(vec![0; 4]), &[Rect { x0: 0, y0: 0, w: 2, h: 1 }]);
+    assert!(short.unwrap_err().to_string().contains("texels"));
+    let levels = Texture::from_windows(16, 16, 4, false, Texels::U8(vec![]), &[Rect::full(0, 0); 3]);
+    assert!(levels.unwrap_err().to_string().contains("1 or 5 levels"));
+    let all: Vec<Rect> = t.levels().iter().map(|l| Rect::full(l.width as usize, l.height as usize)).collect();
+    let w = window_of(&t, &all);
+    let mut out = vec![0.0; 4];
+    let e = w.sample(&Sampler::new(Filter::Sat, Wrap::Repeat), &[[0.5, 0.5]], Lod::Base, &mut out).unwrap_err();
+    assert!(e.to_string().contains("sat"), "{e}");
+}
