@@ -380,6 +380,10 @@ def test_python_api_snippet(tmp_path, monkeypatch):
         o = ns[name]
         assert o.shape == (256, 256, 3) and o.dtype == np.uint8 and o.std() > 5
     assert ns["lv"].shape == (64, 64, 3)
+    # parvo.dask: the chunked warp is the in-memory one, and the pyramid has every level.
+    want = parvo.warp_perspective(ns["img"], ns["H"], (256, 256))
+    assert np.array_equal(ns["lazy"].compute(), want)
+    assert len(ns["levels"]) == 10 and ns["levels"][9].shape == (1, 1, 3)
 
 
 def test_python_scene_file_snippet(monkeypatch):
