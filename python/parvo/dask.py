@@ -248,7 +248,8 @@ def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, i
     """For each mip level, the rectangle (x0, y0, w, h) that the output pixels ``rect`` (row0,
     col0, rows, cols) read, or an empty one for levels they do not read: bounds from the source
     points and the Jacobian on the chunk's edges and a grid inside it (the map is smooth where w
-    keeps its sign), the footprint's extent doubled (ewa: tripled), plus a margin at every level."""
+    keeps its sign), the footprint's extent doubled (ewa: tripled), plus a margin at every level;
+    the levels read lie between those of the smallest and the largest footprint axis."""
     sizes = _level_sizes(w, h)[:levels]
     whole = [(0, 0, lw, lh) for lw, lh in sizes]
     r0, c0, rh, cw = rect
@@ -270,28 +271,38 @@ def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, i
     ex = k * float(np.max(np.abs(a) + np.abs(b))) if plan.derivatives else 0.0
     ey = k * float(np.max(np.abs(c) + np.abs(d))) if plan.derivatives else 0.0
     xlo, xhi, ylo, yhi = float(x.min()) - ex, float(x.max()) + ex, float(y.min()) - ey, float(y.max()) + ey
-    first = 0
+    first, last = 0, len(sizes) - 1
     if plan.derivatives and len(sizes) > 1:
         # The finest level any footprint of the chunk reads: from its minor axis (singular
         # value), or its major axis over max_aniso where the filter clamps the eccentricity,
-        # over sqrt(spp) for supersample's sub-footprints; one level finer to be safe.
+        # over sqrt(spp) for supersample's sub-footprints; one level finer to be safe. The
+        # coarsest: from the larger of GL's rho and the major axis, plus the second level a
+        # blend reads and one more to be safe. Levels outside are not held: a chunk then
+        # depends on the part of the pyramid under it only, not on its coarse levels (which
+        # need the whole image), so the source's blocks can be dropped as the warp goes.
         t, det = a * a + b * b + c * c + d * d, np.abs(a * d - b * c)
         disc = np.sqrt(np.maximum(t * t - 4 * det * det, 0.0))
         smax = np.sqrt((t + disc) / 2)
         smin = np.sqrt(np.maximum((t - disc) / 2, 0.0))
+        rho = np.maximum(np.maximum(np.hypot(a, c), np.hypot(b, d)), smax)
         sp = plan.sampler
         if plan.filter in ("aniso", "aniso-ellipse", "ewa"):
             smin = np.maximum(smin, smax / sp.max_aniso)
         if plan.filter == "supersample":
             smin = smin / math.sqrt(sp.spp)
-        s = float(smin.min())
-        lam = (math.log2(s) if s > 0 else -math.inf) + sp.lod_bias
-        lam = min(max(lam, sp.min_lod), sp.max_lod)
-        first = max(0, math.floor(lam) - 1) if math.isfinite(lam) else (0 if lam < 0 else len(sizes) - 1)
+
+        def level(s: float) -> float:
+            lam = (math.log2(s) if s > 0 else -math.inf) + sp.lod_bias
+            return min(max(lam, sp.min_lod), sp.max_lod)
+        lo, hi = level(float(smin.min())), level(float(rho.max()))
+        first = max(0, math.floor(lo) - 1) if math.isfinite(lo) else (0 if lo < 0 else len(sizes) - 1)
+        last = min(len(sizes) - 1, math.floor(hi) + 2) if math.isfinite(hi) else (
+            len(sizes) - 1 if hi > 0 else min(len(sizes) - 1, 2))
+        last = max(last, first)
     periodic = plan.wrap in _PERIODIC or plan.reflect
     out: List[Tuple[int, int, int, int]] = []
     for lvl, (lw, lh) in enumerate(sizes):
-        if lvl < first:
+        if lvl < first or lvl > last:
             out.append((0, 0, 0, 0))
             continue
         if lw * lh <= _SMALL_LEVEL:

@@ -270,3 +270,16 @@ def test_warp_arguments_are_checked():
     # Larger than one in-memory warp may be: accepted, lazily.
     big = pd.warp_affine(da.zeros((16, 16), dtype=np.uint8), [[1e-3, 0, 0], [0, 1e-3, 0]], (20000, 20000))
     assert big.shape == (20000, 20000) and big.dtype == np.uint8
+
+
+def test_chunks_do_not_depend_on_the_coarse_levels():
+    """A 2x shrink reads levels 0 to ~2: a chunk holds no coarser level, so it does not wait for
+    the top of the pyramid (which needs the whole image) and the source's blocks can be freed
+    as the warp goes."""
+    m = np.array([[2.0, 0, 0.5], [0, 2.0, 0.5], [0, 0, 1]])
+    src = pd._source_of(None, np.dtype(np.uint8), (4096, 4096, 3), None)
+    for filt in ("aniso", "trilinear", "ewa", "supersample"):
+        plan, _ = pd._plan_warp(src, m, (2048, 2048), True, filt, "constant", 0, None, pd._SamplerParams(),
+                                affine=True)
+        rects = pd._reach(plan, 4096, 4096, 13, (512, 512, 256, 256))
+        assert rects[0][2] > 0 and all(r[2] == 0 for r in rects[5:]), (filt, rects)

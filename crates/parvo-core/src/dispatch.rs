@@ -58,7 +58,8 @@ impl Texture {
     }
 
     fn simd_supported(&self, sampler: &Sampler) -> bool {
-        let total = self.stored_texels() as u64;
+        // The whole texture's texel count (a window texture decides as its whole texture does).
+        let total: u64 = self.levels().iter().map(|l| l.width as u64 * l.height as u64).sum();
         let format = match self.texels() {
             // Grey (one byte per texel): the 1-byte fetch reads 32-bit words, so at least one.
             Texels::U8(_) => self.stored_channels() == 4 || (self.stored_channels() == 1 && total >= 4),

@@ -114,3 +114,26 @@ fn window_textures_check_their_rectangles_and_refuse_sat() {
     let e = w.sample(&Sampler::new(Filter::Sat, Wrap::Repeat), &[[0.5, 0.5]], Lod::Base, &mut out).unwrap_err();
     assert!(e.to_string().contains("sat"), "{e}");
 }
+
+#[test]
+fn tiny_windows_take_the_whole_textures_backend() {
+    // Only the 1 x 1 level held (1 texel of storage, grey): the SIMD kernel still runs
+    // where it runs for the whole texture, and the samples agree.
+    let t = Texture::from_u8(&noise(64 * 64, 7), 64, 64, 1, TextureOptions::default()).unwrap();
+    let rects: Vec<Rect> = t
+        .levels()
+        .iter()
+        .map(|l| if l.width == 1 { Rect::full(1, 1) } else { Rect::full(0, 0) })
+        .collect();
+    let win = window_of(&t, &rects);
+    let s = Sampler::new(Filter::Trilinear, Wrap::Repeat);
+    assert_eq!(t.resolve_backend(&s, Backend::Auto), win.resolve_backend(&s, Backend::Auto));
+    let pts: Vec<[f32; 2]> = (0..32).map(|i| [i as f32 / 32.0, 0.3]).collect();
+    let d: Vec<[f32; 2]> = (0..32).map(|i| [1.0 + 0.05 * i as f32, 0.0]).collect(); // lambda >= 6: level 6 only
+    let z = vec![[0.0f32, 0.0]; 32];
+    let lod = Lod::Derivatives { duv_dx: &d, duv_dy: &z };
+    let (mut a, mut b) = (vec![0.0f32; 32], vec![0.0f32; 32]);
+    t.sample(&s, &pts, lod, &mut a).unwrap();
+    win.sample(&s, &pts, lod, &mut b).unwrap();
+    assert_eq!(a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), b.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+}

@@ -208,13 +208,20 @@ pub fn render(
 /// grey + alpha, the first three of RGB or RGBA) sRGB-encoded with
 /// [`srgb::linear_to_srgb8`], alpha quantised linearly.
 pub fn linear_to_srgb8_image(linear: &[f32], channels: u32) -> Vec<u8> {
+    use rayon::prelude::*;
+    // Texels per parallel task: a frame's encoding is a few ms of one core otherwise.
+    const TEXELS: usize = 16384;
     let c = channels.max(1) as usize;
     let colour = if c <= 2 { 1 } else { 3 };
-    linear
-        .iter()
-        .enumerate()
-        .map(|(i, &x)| if i % c < colour { srgb::linear_to_srgb8(x) } else { quantise8(x) })
-        .collect()
+    let mut out = vec![0u8; linear.len()];
+    out.par_chunks_mut(TEXELS * c).zip(linear.par_chunks(TEXELS * c)).for_each(|(o, l)| {
+        for (ot, lt) in o.chunks_mut(c).zip(l.chunks(c)) {
+            for (ch, (d, &x)) in ot.iter_mut().zip(lt).enumerate() {
+                *d = if ch < colour { srgb::linear_to_srgb8(x) } else { quantise8(x) };
+            }
+        }
+    });
+    out
 }
 
 /// Linear floats to 8-bit without any transfer function (round to nearest, clamped).

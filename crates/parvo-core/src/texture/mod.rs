@@ -267,6 +267,15 @@ impl Texture {
                 format!("{len} values; the rectangles hold {offset} texels of {stored} stored channels"),
             ));
         }
+        // At least 4 texels of storage: the SIMD kernels read grey texels as 32-bit words,
+        // and choose themselves as for the whole texture (`resolve_backend`).
+        let mut texels = texels;
+        let pad = 4usize.saturating_sub(offset) * stored as usize;
+        match &mut texels {
+            Texels::U8(d) => d.resize(d.len() + pad, 0),
+            Texels::U16(d) => d.resize(d.len() + pad, 0),
+            Texels::F32(d) => d.resize(d.len() + pad, 0.0),
+        }
         if let Texels::F32(d) = &texels {
             if let Some(i) = first_non_finite(d) {
                 return Err(Error::arg("texels", format!("value {} at flat index {i} is not finite", d[i])));
