@@ -37,9 +37,10 @@ except ImportError as e:  # pragma: no cover - the extra is part of the dev inst
 
 from . import _parvo
 from ._texture import MIP_FILTERS, Texture, _check_name, _SamplerParams
-from .warp import DEFAULT_FILTER, _native_into, _plan_warp, _Source, _source_of, _WarpPlan
+from .warp import (DEFAULT_FILTER, _check_size, _native_into, _needs_mipmaps, _plan_warp, _RemapPlan, _Source,
+                   _source_of, _WarpPlan)
 
-__all__ = ["pyramid", "warp_perspective", "warp_affine"]
+__all__ = ["pyramid", "warp_perspective", "warp_affine", "remap"]
 
 AnyArray = npt.NDArray[Any]
 # dask's annotations do not cover graphs built by hand nor map_blocks' function argument.
@@ -243,69 +244,70 @@ def _axis(lo: float, hi: float, n: int, periodic: bool) -> Tuple[int, int]:
     return a, b
 
 
-def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, int, int]
-           ) -> List[Tuple[int, int, int, int]]:
-    """For each mip level, the rectangle (x0, y0, w, h) that the output pixels ``rect`` (row0,
-    col0, rows, cols) read, or an empty one for levels they do not read: bounds from the source
-    points and the Jacobian on the chunk's edges and a grid inside it (the map is smooth where w
-    keeps its sign), the footprint's extent doubled (ewa: tripled), plus a margin at every level;
-    the levels read lie between those of the smallest and the largest footprint axis."""
+def _footprints(x: AnyArray, y: AnyArray, jac: Optional[Tuple[AnyArray, AnyArray, AnyArray, AnyArray]],
+                filter: str, sp: _SamplerParams) -> Tuple[float, ...]:
+    """What the windows of a chunk depend on, from its pixels' source points (x, y), pixels, and
+    their Jacobians (a, b, c, d) = d(x, y)/d(col, row), pixels per pixel (None: point filters):
+    the points' bounds (x_lo, x_hi, y_lo, y_hi), the largest footprint extent along x and y
+    (|a| + |b|, |c| + |d|), the smallest footprint axis that picks a level and the largest GL
+    rho. NaN bounds: no pixel has a source point."""
+    if x.size == 0:
+        return (math.nan,) * 4 + (0.0, 0.0, math.inf, 0.0)
+    bounds = (float(x.min()), float(x.max()), float(y.min()), float(y.max()))
+    if jac is None:
+        return bounds + (0.0, 0.0, math.inf, 0.0)
+    a, b, c, d = jac
+    ex, ey = float(np.max(np.abs(a) + np.abs(b))), float(np.max(np.abs(c) + np.abs(d)))
+    # The finest level any footprint reads: from its minor axis (singular value), or its
+    # major axis over max_aniso where the filter clamps the eccentricity, over sqrt(spp) for
+    # supersample's sub-footprints. The coarsest: from the larger of GL's rho and the major axis.
+    t, det = a * a + b * b + c * c + d * d, np.abs(a * d - b * c)
+    disc = np.sqrt(np.maximum(t * t - 4 * det * det, 0.0))
+    smax = np.sqrt((t + disc) / 2)
+    smin = np.sqrt(np.maximum((t - disc) / 2, 0.0))
+    rho = np.maximum(np.maximum(np.hypot(a, c), np.hypot(b, d)), smax)
+    if filter in ("aniso", "aniso-ellipse", "ewa"):
+        smin = np.maximum(smin, smax / sp.max_aniso)
+    if filter == "supersample":
+        smin = smin / math.sqrt(sp.spp)
+    return bounds + (ex, ey, float(smin.min()), float(rho.max()))
+
+
+def _windows(fp: Tuple[float, ...], plan: Union[_WarpPlan, _RemapPlan], w: int, h: int, levels: int
+             ) -> List[Tuple[int, int, int, int]]:
+    """For each mip level, the rectangle (x0, y0, w, h) that a chunk of footprints ``fp``
+    (:func:`_footprints`) reads, or an empty one for levels it does not read: the points' bounds
+    widened by the largest footprint extent doubled (ewa: tripled), plus a margin at every level;
+    the levels read lie between those of the smallest and the largest footprint axis, one level
+    finer and, past the second level a blend reads, one coarser to be safe. Levels outside are
+    not held: a chunk then depends on the part of the pyramid under it only, not on its coarse
+    levels (which need the whole image), so the source's blocks can be dropped as the warp goes."""
     sizes = _level_sizes(w, h)[:levels]
-    whole = [(0, 0, lw, lh) for lw, lh in sizes]
-    r0, c0, rh, cw = rect
-    rr = np.unique(np.concatenate([np.linspace(r0, r0 + rh - 1, 33), [r0, r0 + rh - 1]]))
-    cc = np.unique(np.concatenate([np.linspace(c0, c0 + cw - 1, 33), [c0, c0 + cw - 1]]))
-    R, C = np.meshgrid(rr, cc, indexing="ij")
-    m = plan.back
-    ww = m[2, 0] * C + m[2, 1] * R + m[2, 2]
-    if not np.all(ww * plan.side > 0):
-        return whole  # the horizon crosses the chunk: its footprints are unbounded
-    x = (m[0, 0] * C + m[0, 1] * R + m[0, 2]) / ww
-    y = (m[1, 0] * C + m[1, 1] * R + m[1, 2]) / ww
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        return whole
-    # d(x, y)/d(col, row), pixels per pixel (the sampler's Jacobian times the image size).
-    a, b = (m[0, 0] - x * m[2, 0]) / ww, (m[0, 1] - x * m[2, 1]) / ww
-    c, d = (m[1, 0] - y * m[2, 0]) / ww, (m[1, 1] - y * m[2, 1]) / ww
+    xlo, xhi, ylo, yhi, ex, ey, smin, rho = fp
+    if math.isnan(xlo):  # no source point: every pixel is cval; hold nothing
+        return [(0, 0, 0, 0)] * len(sizes)
     k = 3.0 if plan.filter == "ewa" else 2.0
-    ex = k * float(np.max(np.abs(a) + np.abs(b))) if plan.derivatives else 0.0
-    ey = k * float(np.max(np.abs(c) + np.abs(d))) if plan.derivatives else 0.0
-    xlo, xhi, ylo, yhi = float(x.min()) - ex, float(x.max()) + ex, float(y.min()) - ey, float(y.max()) + ey
+    xlo, xhi, ylo, yhi = xlo - k * ex, xhi + k * ex, ylo - k * ey, yhi + k * ey
     first, last = 0, len(sizes) - 1
     if plan.derivatives and len(sizes) > 1:
-        # The finest level any footprint of the chunk reads: from its minor axis (singular
-        # value), or its major axis over max_aniso where the filter clamps the eccentricity,
-        # over sqrt(spp) for supersample's sub-footprints; one level finer to be safe. The
-        # coarsest: from the larger of GL's rho and the major axis, plus the second level a
-        # blend reads and one more to be safe. Levels outside are not held: a chunk then
-        # depends on the part of the pyramid under it only, not on its coarse levels (which
-        # need the whole image), so the source's blocks can be dropped as the warp goes.
-        t, det = a * a + b * b + c * c + d * d, np.abs(a * d - b * c)
-        disc = np.sqrt(np.maximum(t * t - 4 * det * det, 0.0))
-        smax = np.sqrt((t + disc) / 2)
-        smin = np.sqrt(np.maximum((t - disc) / 2, 0.0))
-        rho = np.maximum(np.maximum(np.hypot(a, c), np.hypot(b, d)), smax)
         sp = plan.sampler
-        if plan.filter in ("aniso", "aniso-ellipse", "ewa"):
-            smin = np.maximum(smin, smax / sp.max_aniso)
-        if plan.filter == "supersample":
-            smin = smin / math.sqrt(sp.spp)
 
         def level(s: float) -> float:
             lam = (math.log2(s) if s > 0 else -math.inf) + sp.lod_bias
             return min(max(lam, sp.min_lod), sp.max_lod)
-        lo, hi = level(float(smin.min())), level(float(rho.max()))
+        lo, hi = level(smin), level(rho)
         first = max(0, math.floor(lo) - 1) if math.isfinite(lo) else (0 if lo < 0 else len(sizes) - 1)
         last = min(len(sizes) - 1, math.floor(hi) + 2) if math.isfinite(hi) else (
             len(sizes) - 1 if hi > 0 else min(len(sizes) - 1, 2))
         last = max(last, first)
     periodic = plan.wrap in _PERIODIC or plan.reflect
+    bounded = all(math.isfinite(v) for v in (xlo, xhi, ylo, yhi))
     out: List[Tuple[int, int, int, int]] = []
     for lvl, (lw, lh) in enumerate(sizes):
         if lvl < first or lvl > last:
             out.append((0, 0, 0, 0))
             continue
-        if lw * lh <= _SMALL_LEVEL:
+        if lw * lh <= _SMALL_LEVEL or not bounded:
             out.append((0, 0, lw, lh))
             continue
         sx, sy = lw / w, lh / h
@@ -315,86 +317,141 @@ def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, i
     return out
 
 
+def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, int, int]
+           ) -> List[Tuple[int, int, int, int]]:
+    """:func:`_windows` of the output pixels ``rect`` (row0, col0, rows, cols) of a homography
+    warp: source points and the analytic Jacobian on the chunk's edges and a grid inside it (the
+    map is smooth where w keeps its sign); every level whole where the horizon crosses the chunk
+    (its footprints are unbounded)."""
+    whole = [(0, 0, lw, lh) for lw, lh in _level_sizes(w, h)[:levels]]
+    r0, c0, rh, cw = rect
+    rr = np.unique(np.concatenate([np.linspace(r0, r0 + rh - 1, 33), [r0, r0 + rh - 1]]))
+    cc = np.unique(np.concatenate([np.linspace(c0, c0 + cw - 1, 33), [c0, c0 + cw - 1]]))
+    R, C = np.meshgrid(rr, cc, indexing="ij")
+    m = plan.back
+    ww = m[2, 0] * C + m[2, 1] * R + m[2, 2]
+    if not np.all(ww * plan.side > 0):
+        return whole
+    x = (m[0, 0] * C + m[0, 1] * R + m[0, 2]) / ww
+    y = (m[1, 0] * C + m[1, 1] * R + m[1, 2]) / ww
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        return whole
+    # d(x, y)/d(col, row), pixels per pixel (the sampler's Jacobian times the image size).
+    jac = ((m[0, 0] - x * m[2, 0]) / ww, (m[0, 1] - x * m[2, 1]) / ww,
+           (m[1, 0] - y * m[2, 0]) / ww, (m[1, 1] - y * m[2, 1]) / ww) if plan.derivatives else None
+    return _windows(_footprints(x, y, jac, plan.filter, plan.sampler), plan, w, h, levels)
+
+
 _STORED_DTYPE: Dict[Any, np.dtype[Any]] = {np.dtype(np.uint8): np.dtype(np.uint8),
                                            np.dtype(np.uint16): np.dtype(np.uint16),
                                            np.dtype(np.float32): np.dtype(np.float32),
                                            np.dtype(np.float64): np.dtype(np.float32)}
 
 
-def _warp_chunk(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source,
-                plan: _WarpPlan, window: Tuple[int, int, int, int]) -> AnyArray:
-    """One output chunk: per channel group, the window texture of the level windows it reads
-    (``blocks`` / ``metas``: per group, per level, the covering blocks and (origin, rect)),
-    then the native warp of that rectangle of the output."""
+def _window_cores(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source
+                  ) -> List[_parvo.TextureCore]:
+    """Per channel group, the window texture of the level windows a chunk reads (``blocks`` /
+    ``metas``: per group, per level, the covering blocks and (origin, rect))."""
     cores = []
     for (a, b), gblocks, gmeta in zip(src.groups(), blocks, metas):
         wins = []
         for lb, (origin, rect) in zip(gblocks, gmeta):
-            if rect[2] == 0:
+            if rect[2] == 0 or rect[3] == 0:
                 wins.append((np.empty((0, 0, b - a), _STORED_DTYPE[src.dtype]), (0, 0)))
             else:
                 wins.append((_cut(lb, origin, rect), (rect[0], rect[1])))
         cores.append(_parvo.TextureCore.from_windows((src.width, src.height), src.group_srgb(a), wins))
-    rows, cols = window[2], window[3]
-    return _native_into(src, cores, rows, cols, plan.filter, plan.cval, None,
+    return cores
+
+
+def _warp_chunk(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source,
+                plan: _WarpPlan, window: Tuple[int, int, int, int]) -> AnyArray:
+    """One output chunk: the window textures, then the native warp of that rectangle of the output."""
+    return _native_into(src, _window_cores(blocks, metas, src), window[2], window[3], plan.filter, plan.cval, None,
                         lambda core, border, cv4, ewa, dst, scale: plan.run(core, border, cv4, ewa, dst, scale,
                                                                            window))
 
 
-def _dask_warp(image: Any, m: Any, output_shape: Any, chunks: _Chunks, inverse_map: Any, filter: Any,
-               border: Any, cval: Any, srgb: Any, sampler: _SamplerParams, *, affine: bool) -> "da.Array":
+def _source_pyramids(arg: "da.Array", src: _Source, mipmaps: bool) -> List[List["da.Array"]]:
+    """Per channel group of ``src``, the stored levels of the dask image ``arg`` (level 0 only
+    without ``mipmaps``), each level chunked as the image."""
+    img3: Any = arg[:, :, None] if arg.ndim == 2 else arg
+    if arg.dtype == np.float64:
+        img3 = img3.astype(np.float32)  # as parvo.Texture does
+    img_side = (int(img3.chunks[0][0]), int(img3.chunks[1][0]))
+    return [_pyramid3(img3[:, :, a:b].rechunk({2: -1}), src.group_srgb(a), "box", img_side, mipmaps)
+            for a, b in src.groups()]
+
+
+def _level_keys(pyramids: List[List["da.Array"]], rects: List[Tuple[int, int, int, int]]
+                ) -> Tuple[List[Any], List[Any]]:
+    """The ``blocks`` and ``metas`` of :func:`_window_cores` for the level windows ``rects``:
+    the keys of the blocks under each window, with (origin, rect)."""
+    blocks: List[Any] = []
+    metas: List[Any] = []
+    for pyr in pyramids:
+        gb: List[Any] = []
+        gm: List[Any] = []
+        for lv, rect in zip(pyr, rects):
+            if rect[2] == 0 or rect[3] == 0:
+                gb.append([])
+                gm.append(((0, 0), rect))
+            else:
+                keys, origin = _covering(lv, rect)
+                gb.append(keys)
+                gm.append((origin, rect))
+        blocks.append(gb)
+        metas.append(gm)
+    return blocks, metas
+
+
+def _dask_image(image: Any, srgb: Any) -> Tuple["da.Array", _Source]:
     arg: Any = image
     if not isinstance(arg, _da.Array):
         raise TypeError(f"image: expected a dask.array.Array, got {type(image).__name__} "
                         "(wrap a numpy array with dask.array.from_array)")
-    src = _source_of(None, np.dtype(arg.dtype), tuple(int(s) for s in arg.shape), srgb)
+    return arg, _source_of(None, np.dtype(arg.dtype), tuple(int(s) for s in arg.shape), srgb)
+
+
+def _output(name: str, layer: Dict[Any, Any], deps: List[Any], rows: Tuple[int, ...], cols: Tuple[int, ...],
+            src: _Source) -> "da.Array":
+    """The lazy result of the chunk tasks ``layer`` (keyed as ``_chunk_key``)."""
+    graph = _HighLevelGraph.from_collections(name, layer, dependencies=deps)
+    out_chunks = (rows, cols) if src.grey2d else (rows, cols, (src.channels,))
+    meta = np.empty((0,) * len(out_chunks), src.dtype)
+    r: "da.Array" = _da.Array(graph, name, out_chunks, dtype=src.dtype, meta=meta)
+    return r
+
+
+def _chunk_key(name: str, bi: int, bj: int, src: _Source) -> Tuple[Any, ...]:
+    return (name, bi, bj) if src.grey2d else (name, bi, bj, 0)
+
+
+def _dask_warp(image: Any, m: Any, output_shape: Any, chunks: _Chunks, inverse_map: Any, filter: Any,
+               border: Any, cval: Any, srgb: Any, sampler: _SamplerParams, *, affine: bool) -> "da.Array":
+    arg, src = _dask_image(image, srgb)
     plan, _ = _plan_warp(src, m, output_shape, inverse_map, filter, border, cval, None, sampler, affine=affine,
                          limit=False)
     if plan.filter == "sat":
         raise ValueError("filter: 'sat' reads a summed-area table of the whole image, which no chunk has; "
                          "use 'aniso', 'ewa' or another filter of parvo.FILTERS")
     crow, ccol = _chunk_side(DEFAULT_CHUNK if chunks is None else chunks, arg)
-    img3: Any = arg[:, :, None] if arg.ndim == 2 else arg
-    if arg.dtype == np.float64:
-        img3 = img3.astype(np.float32)  # as parvo.Texture does
-    img_side = (int(img3.chunks[0][0]), int(img3.chunks[1][0]))
-    pyramids = []
-    for a, b in src.groups():
-        part = img3[:, :, a:b].rechunk({2: -1})
-        pyramids.append(_pyramid3(part, src.group_srgb(a), "box", img_side, plan.mipmaps))
+    pyramids = _source_pyramids(arg, src, plan.mipmaps)
     levels = len(pyramids[0])
     rows, cols = _blocks(plan.rows, crow), _blocks(plan.cols, ccol)
     name = "parvo-warp-" + tokenize(arg.name, plan.mlist, plan.filter, plan.wrap, plan.reflect, plan.cval.tolist(),
-                                    plan.mipmaps, src.srgb, crow, ccol, [sampler.lod_bias, sampler.min_lod,
-                                    sampler.max_lod, sampler.max_aniso, sampler.spp, sampler.probe_density])
+                                    plan.mipmaps, src.srgb, crow, ccol, _sampler_token(sampler))
     layer: Dict[Any, Any] = {}
     for bi, (r0, rh) in enumerate(zip(_starts(rows), rows)):
         for bj, (c0, cw) in enumerate(zip(_starts(cols), cols)):
             window = (r0, c0, rh, cw)
-            rects = _reach(plan, src.width, src.height, levels, window)
-            blocks: List[Any] = []
-            metas: List[Any] = []
-            for pyr in pyramids:
-                gb: List[Any] = []
-                gm: List[Any] = []
-                for lv, rect in zip(pyr, rects):
-                    if rect[2] == 0:
-                        gb.append([])
-                        gm.append(((0, 0), rect))
-                    else:
-                        keys, origin = _covering(lv, rect)
-                        gb.append(keys)
-                        gm.append((origin, rect))
-                blocks.append(gb)
-                metas.append(gm)
-            key = (name, bi, bj) if src.grey2d else (name, bi, bj, 0)
-            layer[key] = (_warp_chunk, blocks, metas, src, plan, window)
-    deps = [lv for pyr in pyramids for lv in pyr]
-    graph = _HighLevelGraph.from_collections(name, layer, dependencies=deps)
-    out_chunks = (rows, cols) if src.grey2d else (rows, cols, (src.channels,))
-    meta = np.empty((0,) * len(out_chunks), src.dtype)
-    r: "da.Array" = _da.Array(graph, name, out_chunks, dtype=src.dtype, meta=meta)
-    return r
+            blocks, metas = _level_keys(pyramids, _reach(plan, src.width, src.height, levels, window))
+            layer[_chunk_key(name, bi, bj, src)] = (_warp_chunk, blocks, metas, src, plan, window)
+    return _output(name, layer, [lv for pyr in pyramids for lv in pyr], rows, cols, src)
+
+
+def _sampler_token(sp: _SamplerParams) -> List[float]:
+    return [sp.lod_bias, sp.min_lod, sp.max_lod, sp.max_aniso, sp.spp, sp.probe_density]
 
 
 def warp_perspective(image: Any, H: Any, output_shape: Any, *, chunks: _Chunks = None, inverse_map: bool = False,
@@ -438,3 +495,196 @@ def warp_affine(image: Any, A: Any, output_shape: Any, *, chunks: _Chunks = None
     """``parvo.warp_affine`` of a dask image, chunk by chunk (see :func:`warp_perspective`)."""
     sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
     return _dask_warp(image, A, output_shape, chunks, inverse_map, filter, border, cval, srgb, sp, affine=True)
+
+
+# ----------------------------------------------------------------------------------------------
+# Remap
+# ----------------------------------------------------------------------------------------------
+
+# Map pixels on each side of a chunk that its pixels' derivatives read: the map Jacobian's
+# rule reads offsets -2..2 along each axis (crates/parvo-core/src/warp/jacobian.rs).
+_HALO = 2
+# Per chunk of a remap's first pass: _footprints' eight values and the largest GL rho.
+_STATS = 9
+
+
+def _lazy(name: str, a: Any) -> Any:
+    """A map or Jacobian as given (dask or numpy), its dtype checked without computing it."""
+    arr = a if isinstance(a, _da.Array) else np.asarray(a)
+    if arr.dtype == object or arr.dtype.kind not in "fiu":
+        raise TypeError(f"{name}: expected a real-valued array, got dtype {arr.dtype}")
+    return arr
+
+
+def _as_dask(a: Any, chunks: Tuple[Tuple[int, ...], ...], dtype: Any) -> "da.Array":
+    """``a`` as a dask array of ``dtype`` in ``chunks`` (numpy arrays go into the graph once)."""
+    d: Any = a if isinstance(a, _da.Array) else _da.from_array(a, chunks=chunks)
+    r: "da.Array" = d.astype(dtype).rechunk(chunks)
+    return r
+
+
+def _dask_maps(map_x: Any, map_y: Any, chunks: _Chunks) -> Tuple["da.Array", int, int, Tuple[int, int]]:
+    """The maps as one (rows, cols, 2) dask array (x, y) of the dtype ``parvo.remap`` reads them
+    in (float32 where both are float32 or narrower, else float64), chunked as the output; with
+    rows, cols and the output's chunk side."""
+    mx = _lazy("map_x", map_x)
+    if map_y is None:
+        if mx.ndim != 3 or mx.shape[2] != 2:
+            raise ValueError(f"map_x: without map_y, expected shape (H, W, 2) (x, y), got {mx.shape}")
+        dt = np.result_type(mx.dtype, np.float32)
+    else:
+        my = _lazy("map_y", map_y)
+        if mx.ndim != 2:
+            raise ValueError(f"map_x: expected shape (H, W), got {mx.shape}")
+        if my.shape != mx.shape:
+            raise ValueError(f"map_x/map_y: shapes {mx.shape} and {my.shape} must match")
+        dt = np.result_type(mx.dtype, my.dtype, np.float32)
+    dt = np.dtype(np.float32) if dt == np.float32 else np.dtype(np.float64)
+    rows, cols = int(mx.shape[0]), int(mx.shape[1])
+    _check_size("map_x", rows, cols, limit=False)
+    side = _chunk_side(chunks, mx) if (chunks is not None or isinstance(mx, _da.Array)) else (
+        DEFAULT_CHUNK, DEFAULT_CHUNK)
+    _check_size("chunks", min(side[0], rows), min(side[1], cols))
+    grid = (_blocks(rows, side[0]), _blocks(cols, side[1]))
+    if map_y is None:
+        return _as_dask(mx, grid + ((2,),), dt), rows, cols, side
+    xy = _da.stack([_as_dask(mx, grid, dt), _as_dask(my, grid, dt)], axis=2)
+    return xy.rechunk(grid + ((2,),)), rows, cols, side
+
+
+def _dask_jacobian(jacobian: Any, rows: int, cols: int, grid: Tuple[Tuple[int, ...], ...]) -> Optional["da.Array"]:
+    """A given Jacobian, checked as ``parvo.remap`` checks it, chunked as the output."""
+    if jacobian is None:
+        return None
+    j = _lazy("jacobian", jacobian)
+    if tuple(j.shape) != (rows, cols, 2, 2):
+        raise _parvo.InvalidArgumentError(f"jacobian: expected shape {(rows, cols, 2, 2)}, got {tuple(j.shape)}")
+    return _as_dask(j, grid + ((2,), (2,)), np.float32 if j.dtype == np.float32 else np.float64)
+
+
+def _chunk_coords(map_blocks: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
+                  inner: Tuple[int, int, int, int], jac: Optional[AnyArray], size: Tuple[int, int],
+                  derivatives: bool) -> Tuple[AnyArray, Optional[AnyArray], Optional[AnyArray], AnyArray]:
+    """uv, dx, dy (flat, as ``parvo.remap`` computes them) of the output pixels ``inner`` (row0,
+    col0, rows, cols) from the maps' window ``have`` (x0, y0, w, h: ``inner`` and its halo), and
+    the maps (x, y) of those pixels, (n, 2)."""
+    m = _cut(map_blocks, origin, have)
+    uv, dx, dy, _, _ = _parvo.remap_coords(np.ascontiguousarray(m[:, :, 0]), np.ascontiguousarray(m[:, :, 1]),
+                                           size[0], size[1], derivatives,
+                                           None if jac is None else np.ascontiguousarray(jac))
+    r0, c0, rh, cw = inner
+    top, left = r0 - have[1], c0 - have[0]
+
+    def crop(v: Any) -> Any:
+        if v is None or (top == 0 and left == 0 and rh == have[3] and cw == have[2]):
+            return v
+        return np.ascontiguousarray(v.reshape(have[3], have[2], 2)[top:top + rh, left:left + cw].reshape(-1, 2))
+    return crop(uv), crop(dx), crop(dy), m[top:top + rh, left:left + cw].reshape(-1, 2)
+
+
+def _remap_stats(map_blocks: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
+                 inner: Tuple[int, int, int, int], jac: Optional[AnyArray], size: Tuple[int, int],
+                 plan: _RemapPlan) -> AnyArray:
+    """A remap's first pass over one output chunk: :func:`_footprints` of its pixels, then the
+    largest GL rho as ``parvo.remap`` finds it (max(|duv/dx|, |duv/dy|) in texels from the float32
+    derivatives, non-finite components as 0), which decides whether the texture has mip levels."""
+    uv, dx, dy, xy = _chunk_coords(map_blocks, origin, have, inner, jac, size, plan.derivatives)
+    ok = np.isfinite(uv[:, 0])
+    x, y = xy[ok, 0].astype(np.float64), xy[ok, 1].astype(np.float64)
+    rho = 0.0
+    jacs = None
+    if plan.derivatives and dx is not None and dy is not None:
+        w, h = float(size[0]), float(size[1])
+        parts = [np.where(np.isfinite(v), v, 0.0) for v in (dx[:, 0].astype(np.float64) * w,
+                 dy[:, 0].astype(np.float64) * w, dx[:, 1].astype(np.float64) * h, dy[:, 1].astype(np.float64) * h)]
+        a, b, c, d = parts
+        rho = float(np.sqrt(np.max(np.maximum(a * a + c * c, b * b + d * d))))
+        jacs = (a[ok], b[ok], c[ok], d[ok])
+    fp = _footprints(x, y, jacs, plan.filter, plan.sampler)
+    return np.array([*fp, rho], np.float64).reshape(1, 1, _STATS)
+
+
+def _remap_chunk(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source, plan: _RemapPlan,
+                 map_blocks: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
+                 inner: Tuple[int, int, int, int], jac: Optional[AnyArray]) -> AnyArray:
+    """One output chunk of a remap: its coordinates from its maps' window, the window textures,
+    then the native remap of those pixels."""
+    uv, dx, dy, _ = _chunk_coords(map_blocks, origin, have, inner, jac, (src.width, src.height), plan.derivatives)
+    return _native_into(src, _window_cores(blocks, metas, src), inner[2], inner[3], plan.filter, plan.cval, None,
+                        plan.at((uv, dx, dy)))
+
+
+def remap(image: Any, map_x: Any, map_y: Any = None, *, chunks: _Chunks = None, filter: str = DEFAULT_FILTER,
+          border: str = "constant", cval: Any = 0.0, srgb: Optional[bool] = None, jacobian: Any = None,
+          max_aniso: int = 16, probe_density: float = 1.0, spp: int = 16, lod_bias: float = 0.0,
+          min_lod: Optional[float] = None, max_lod: Optional[float] = None) -> "da.Array":
+    """``parvo.remap`` of a dask image through maps (numpy or dask arrays): a lazy dask array,
+    equal to it bit for bit.
+
+    Takes the arguments of :func:`parvo.remap` (but ``out``), and ``chunks``:
+    the output's rows and columns per chunk (an int or (rows, cols); default:
+    ``map_x``'s chunks where it is a dask array, else 1024). The maps may
+    exceed ``parvo.warp.MAX_OUTPUT_PIXELS`` (a chunk may not).
+
+    Every output chunk is one task that reads its maps with a halo of
+    2 pixels (the map Jacobian's stencil, so its derivatives are those of
+    the whole map) and only the blocks of the source's mip levels under the
+    windows its pixels' footprints reach. Those windows depend on the maps'
+    values, so the maps are read twice: once when ``remap`` is called, a
+    first pass that computes, per chunk, the bounds of its source points,
+    its largest footprint and its range of mip levels (small results, on
+    the current scheduler), and again when the result is computed. numpy
+    maps are put into the graph whole; pass dask arrays for large maps.
+
+    ``filter="sat"`` is refused, and ``"bilinear"`` on uint8 reads the
+    texture, as in :func:`parvo.dask.warp_perspective`.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`parvo.remap`; TypeError if ``image`` is not a dask array;
+        ValueError for ``filter="sat"`` or bad ``chunks``.
+    """
+    arg, src = _dask_image(image, srgb)
+    plan = _RemapPlan(src, filter, border, cval, _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp,
+                                                                probe_density))
+    if plan.filter == "sat":
+        raise ValueError("filter: 'sat' reads a summed-area table of the whole image, which no chunk has; "
+                         "use 'aniso', 'ewa' or another filter of parvo.FILTERS")
+    maps, rows, cols, side = _dask_maps(map_x, map_y, chunks)
+    grid = (_blocks(rows, side[0]), _blocks(cols, side[1]))
+    jac = _dask_jacobian(jacobian, rows, cols, grid)
+    if not plan.derivatives:
+        jac = None
+    halo = _HALO if (plan.derivatives and jac is None) else 0
+    size = (src.width, src.height)
+    token = tokenize(arg.name, maps.name, None if jac is None else jac.name, plan.filter, plan.wrap, plan.reflect,
+                     plan.cval.tolist(), src.srgb, _sampler_token(plan.sampler))
+    stats_name, name = "parvo-remap-stats-" + token, "parvo-remap-" + token
+    chunk_args: Dict[Tuple[int, int], Tuple[Any, ...]] = {}
+    stats_layer: Dict[Any, Any] = {}
+    for bi, (r0, rh) in enumerate(zip(_starts(grid[0]), grid[0])):
+        for bj, (c0, cw) in enumerate(zip(_starts(grid[1]), grid[1])):
+            inner = (r0, c0, rh, cw)
+            ya, yb = max(0, r0 - halo), min(rows, r0 + rh + halo)
+            xa, xb = max(0, c0 - halo), min(cols, c0 + cw + halo)
+            have = (xa, ya, xb - xa, yb - ya)
+            keys, origin = _covering(maps, have)
+            jkey = None if jac is None else (jac.name, bi, bj, 0, 0)
+            chunk_args[bi, bj] = (keys, origin, have, inner, jkey)
+            stats_layer[(stats_name, bi, bj, 0)] = (_remap_stats, keys, origin, have, inner, jkey, size, plan)
+    deps = [maps] if jac is None else [maps, jac]
+    graph = _HighLevelGraph.from_collections(stats_name, stats_layer, dependencies=deps)
+    stats_array: Any = _da.Array(graph, stats_name, ((1,) * len(grid[0]), (1,) * len(grid[1]), (_STATS,)),
+                                 dtype=np.float64, meta=np.empty((0, 0, 0), np.float64))
+    stats: AnyArray = np.asarray(stats_array.compute())
+    mipmaps = plan.derivatives and _needs_mipmaps(plan.filter, float(stats[:, :, _STATS - 1].max()))
+    pyramids = _source_pyramids(arg, src, mipmaps)
+    levels = len(pyramids[0])
+    layer: Dict[Any, Any] = {}
+    for (bi, bj), (keys, origin, have, inner, jkey) in chunk_args.items():
+        fp = tuple(float(v) for v in stats[bi, bj, :_STATS - 1])
+        blocks, metas = _level_keys(pyramids, _windows(fp, plan, src.width, src.height, levels))
+        layer[_chunk_key(name, bi, bj, src)] = (_remap_chunk, blocks, metas, src, plan, keys, origin, have, inner,
+                                                jkey)
+    return _output(name, layer, [lv for pyr in pyramids for lv in pyr] + deps, grid[0], grid[1], src)

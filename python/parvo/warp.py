@@ -717,23 +717,18 @@ def remap(image: Any, map_x: npt.ArrayLike, map_y: Optional[npt.ArrayLike], *, f
     ((32, 32, 3), dtype('uint8'))
     """
     src = _source(image, srgb)
-    filt = _check_filter(filter)
-    wrap, reflect = _check_border(border)
-    sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
+    plan = _RemapPlan(src, filter, border, cval, _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp,
+                                                                probe_density))
     mx, my = _maps(map_x, map_y)
     rows, cols = mx.shape
     _check_size("map_x", rows, cols)
     o = _check_out(out, rows, cols, src)
-    cv = _cval(cval, src)
-    co = _remap_coords(mx, my, jacobian, src, filt not in _POINT_FILTERS)
-    direct = _direct_remap(src, rows, cols, filt, wrap, reflect, cv, co.uv, o)
+    co = _remap_coords(mx, my, jacobian, src, plan.derivatives)
+    direct = _direct_remap(src, rows, cols, plan.filter, plan.wrap, plan.reflect, plan.cval, co.uv, o)
     if direct is not None:
         return direct
-
-    def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray, scale: float) -> None:
-        core.remap_encoded((co.uv, co.dx, co.dy), sp.core(filt, wrap, wrap, border), (cv4, ewa_rule, reflect), dst,
-                           scale=scale)
-    return _run_native(src, rows, cols, filt, cv, _needs_mipmaps(filt, co.rho_max), o, one)
+    return _run_native(src, rows, cols, plan.filter, plan.cval, _needs_mipmaps(plan.filter, co.rho_max), o,
+                       plan.at((co.uv, co.dx, co.dy)))
 
 
 def warp_perspective(image: Any, H: npt.ArrayLike, output_shape: Optional[Sequence[int]], *,
@@ -915,6 +910,29 @@ class _WarpPlan:
         core.warp_projective((self.mlist, self.rows, self.cols, self.side),
                              self.sampler.core(self.filter, self.wrap, self.wrap, border), self.derivatives,
                              (cv4, ewa_rule, self.reflect), dst, scale=scale, window=window)
+
+
+class _RemapPlan:
+    """Everything a remap decides before it reads its maps (``remap`` and parvo.dask): the checked
+    filter, border and cval, whether the filter reads derivatives, and the sampler parameters."""
+
+    __slots__ = ("filter", "wrap", "reflect", "cval", "derivatives", "sampler")
+
+    def __init__(self, src: _Source, filter: Any, border: Any, cval: Any, sampler: _SamplerParams) -> None:
+        self.filter = _check_filter(filter)
+        self.wrap, self.reflect = _check_border(border)
+        self.sampler = sampler
+        self.cval = _cval(cval, src)
+        self.derivatives = self.filter not in _POINT_FILTERS
+
+    def at(self, coords: Tuple[F32, Optional[F32], Optional[F32]]
+           ) -> Callable[[_parvo.TextureCore, _Pad4, _Pad4, bool, AnyArray, float], None]:
+        """The per-texture step of :func:`_run_native` that samples at ``coords`` (uv, dx, dy)."""
+        def one(core: _parvo.TextureCore, border: _Pad4, cv4: _Pad4, ewa_rule: bool, dst: AnyArray,
+                scale: float) -> None:
+            core.remap_encoded(coords, self.sampler.core(self.filter, self.wrap, self.wrap, border),
+                               (cv4, ewa_rule, self.reflect), dst, scale=scale)
+        return one
 
 
 def _plan_warp(src: _Source, m: Any, output_shape: Any, inverse_map: Any, filter: Any, border: Any, cval: Any,
