@@ -149,6 +149,8 @@ def main(argv=None):
     ap.add_argument("--crop", type=int, default=512)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--runs", type=int, default=1)
+    ap.add_argument("--rows", nargs="+", choices=["parvo", "dask-image"], default=["parvo", "dask-image"],
+                    help="which rows to run (the ratios need both)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "results", "dask.json"))
     a = ap.parse_args(argv)
     import distributed
@@ -163,6 +165,8 @@ def main(argv=None):
     for run in range(a.runs):
         for nw in a.workers:
             for name, make in rows(size, a.chunk, a.out_chunk).items():  # interleaved per run
+                if name.split(".")[0].split()[0] not in a.rows:
+                    continue
                 # A fresh cluster per row, so that each worker's peak RSS is this row's.
                 with distributed.LocalCluster(n_workers=nw, threads_per_worker=1, processes=True,
                                               dashboard_address=None, memory_limit="6GiB") as cluster, \
@@ -176,7 +180,7 @@ def main(argv=None):
                 row["psnr_crop_db"] = psnr(crop, gt)
                 print(f"{key}: {wall:.1f} s, peak RSS per worker {', '.join(f'{x:.0f}' for x in rss)} MB, "
                       f"PSNR {row['psnr_crop_db']:.2f} dB", flush=True)
-    for nw in a.workers:
+    for nw in a.workers if len(a.rows) == 2 else []:
         s = "s" if nw > 1 else ""
         p, d = results[f"parvo.dask aniso, {nw} worker{s}"], results[f"dask-image order 1, {nw} worker{s}"]
         p["time_ratio_vs_dask_image"] = float(np.median(p["wall_s"]) / np.median(d["wall_s"]))

@@ -100,10 +100,22 @@ def _decode(block: AnyArray, srgb: bool) -> AnyArray:
 
 def _cut(blocks: List[List[AnyArray]], origin: Tuple[int, int], rect: Tuple[int, int, int, int]) -> AnyArray:
     """The rectangle (x0, y0, w, h) of a level from the blocks that cover it (the first at
-    ``origin``, (x, y)), C-contiguous."""
+    ``origin``, (x, y)), C-contiguous: each block's part copied once into the result."""
     x0, y0, w, h = rect
-    whole = np.concatenate([np.concatenate(r, axis=1) for r in blocks], axis=0)
-    return np.ascontiguousarray(whole[y0 - origin[1]:y0 - origin[1] + h, x0 - origin[0]:x0 - origin[0] + w])
+    first = blocks[0][0]
+    out = np.empty((h, w) + first.shape[2:], first.dtype)
+    by = origin[1]
+    for row in blocks:
+        bh = row[0].shape[0]
+        bx = origin[0]
+        for b in row:
+            bw = b.shape[1]
+            ya, yb, xa, xb = max(by, y0), min(by + bh, y0 + h), max(bx, x0), min(bx + bw, x0 + w)
+            if ya < yb and xa < xb:
+                out[ya - y0:yb - y0, xa - x0:xb - x0] = b[ya - by:yb - by, xa - bx:xb - bx]
+            bx += bw
+        by += bh
+    return out
 
 
 def _covering(a: "da.Array", rect: Tuple[int, int, int, int]) -> Tuple[List[List[Any]], Tuple[int, int]]:
@@ -117,9 +129,14 @@ def _covering(a: "da.Array", rect: Tuple[int, int, int, int]) -> Tuple[List[List
 
 
 def _down(blocks: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
-          size: Tuple[int, int], mip_filter: str, out: Tuple[int, int, int, int]) -> AnyArray:
-    """One chunk of the next level: the window ``have`` of the level above, filtered natively."""
-    r: AnyArray = _parvo.pyramid_downsample_window(_cut(blocks, origin, have), have[:2], size, mip_filter, out)
+          size: Tuple[int, int], mip_filter: str, out: Tuple[int, int, int, int], srgb: Optional[bool]) -> AnyArray:
+    """One chunk of the next level: the window ``have`` of the level above, filtered natively.
+    ``srgb`` not None: the blocks are the stored level 0, decoded here (window by window, so
+    that no linear copy of level 0 is kept between stages)."""
+    window = _cut(blocks, origin, have)
+    if srgb is not None:
+        window = _decode(window, srgb)
+    r: AnyArray = _parvo.pyramid_downsample_window(window, have[:2], size, mip_filter, out)
     return r
 
 
@@ -127,20 +144,21 @@ def _starts(chunks: Tuple[int, ...]) -> List[int]:
     return [0, *itertools.accumulate(chunks)]
 
 
-def _next_level(lin: "da.Array", mip_filter: str, side: Tuple[int, int]) -> "da.Array":
+def _next_level(lin: "da.Array", mip_filter: str, side: Tuple[int, int], srgb: Optional[bool] = None
+                ) -> "da.Array":
     """Level k + 1 (linear float32) from level k, one task per chunk, each reading only
-    the blocks of level k that its window touches."""
+    the blocks of level k that its window touches (``srgb`` not None: level 0 as stored)."""
     h, w, c = (int(s) for s in lin.shape)
     nw, nh = max(1, w // 2), max(1, h // 2)
     rows, cols = _blocks(nh, side[0]), _blocks(nw, side[1])
-    name = "parvo-pyramid-" + tokenize(lin.name, mip_filter, side)
+    name = "parvo-pyramid-" + tokenize(lin.name, mip_filter, side, srgb)
     layer: Dict[Any, Any] = {}
     for bi, (oy, oh) in enumerate(zip(_starts(rows), rows)):
         for bj, (ox, ow) in enumerate(zip(_starts(cols), cols)):
             out = (ox, oy, ow, oh)
             have = _parvo.pyramid_source_window(mip_filter, (w, h), out)
             keys, origin = _covering(lin, have)
-            layer[(name, bi, bj, 0)] = (_down, keys, origin, have, (w, h), mip_filter, out)
+            layer[(name, bi, bj, 0)] = (_down, keys, origin, have, (w, h), mip_filter, out, srgb)
     graph = _HighLevelGraph.from_collections(name, layer, dependencies=[lin])
     r: "da.Array" = _da.Array(graph, name, (rows, cols, (c,)), dtype=np.float32, meta=np.empty((0, 0, 0), np.float32))
     return r
@@ -196,15 +214,24 @@ def pyramid(image: Any, *, srgb: Optional[bool] = None, mip_filter: str = "box",
 
 
 def _pyramid3(img: "da.Array", use_srgb: bool, mip_filter: str, side: Tuple[int, int],
-              mipmaps: bool) -> List["da.Array"]:
-    """The stored levels of a 3-D image (level 0 only without ``mipmaps``)."""
+              mipmaps: bool, halve: bool = False) -> List["da.Array"]:
+    """The stored levels of a 3-D image (level 0 only without ``mipmaps``), chunked ``side``, or
+    with ``halve`` ``side`` halved per level (down to ``_MIN_LEVEL_SIDE``), so that a chunk of
+    every level covers about the same part of the image: a warp chunk then depends on the
+    pyramid under it only, at every level it reads, and the source's blocks can be freed as
+    the warp moves on."""
     stored = _STORED[img.dtype]
-    lin = _da.map_blocks(_decode, img, use_srgb, dtype=np.float32, meta=np.empty((0, 0, 0), np.float32))
     # Level 0 as the texture stores it: the image, except float sRGB, stored decoded.
-    levels = [lin if (stored == "float32" and use_srgb) else img]
+    levels = [_da.map_blocks(_decode, img, use_srgb, dtype=np.float32, meta=np.empty((0, 0, 0), np.float32))
+              if (stored == "float32" and use_srgb) else img]
+    lin, srgb0 = img, use_srgb  # level 1 decodes its windows of the stored level 0
     h, w = int(img.shape[0]), int(img.shape[1])
+    k = 0
     while mipmaps and (w > 1 or h > 1):
-        lin = _next_level(lin, mip_filter, side)
+        k += 1
+        lside = (max(_MIN_LEVEL_SIDE, side[0] >> k), max(_MIN_LEVEL_SIDE, side[1] >> k)) if halve else side
+        lin = _next_level(lin, mip_filter, lside, srgb0)
+        srgb0 = None
         h, w = int(lin.shape[0]), int(lin.shape[1])
         levels.append(_da.map_blocks(_parvo.pyramid_encode, lin, stored, use_srgb, dtype=img.dtype,
                                      meta=np.empty((0, 0, 0), img.dtype)))
@@ -215,6 +242,8 @@ def _pyramid3(img: "da.Array", use_srgb: bool, mip_filter: str, side: Tuple[int,
 # Warps
 # ----------------------------------------------------------------------------------------------
 
+# The smallest chunk side of a warp's coarse levels (below it, tasks cost more than they hold).
+_MIN_LEVEL_SIDE = 256
 #: Output rows and columns per chunk when ``chunks`` is not given.
 DEFAULT_CHUNK = 1024
 # Levels of at most this many texels are always held whole by a chunk's window texture.
@@ -379,7 +408,7 @@ def _source_pyramids(arg: "da.Array", src: _Source, mipmaps: bool) -> List[List[
     if arg.dtype == np.float64:
         img3 = img3.astype(np.float32)  # as parvo.Texture does
     img_side = (int(img3.chunks[0][0]), int(img3.chunks[1][0]))
-    return [_pyramid3(img3[:, :, a:b].rechunk({2: -1}), src.group_srgb(a), "box", img_side, mipmaps)
+    return [_pyramid3(img3[:, :, a:b].rechunk({2: -1}), src.group_srgb(a), "box", img_side, mipmaps, halve=True)
             for a, b in src.groups()]
 
 

@@ -14,6 +14,13 @@ da = pytest.importorskip("dask.array")
 import parvo.dask as pd  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def _small_level_chunks(monkeypatch):
+    """The warps' coarse levels in chunks down to 8 texels (default 256), so that the small images
+    here still have levels of many chunks, and windows that cross their blocks."""
+    monkeypatch.setattr(pd, "_MIN_LEVEL_SIDE", 8)
+
+
 def _image(shape, dtype, seed):
     rng = np.random.default_rng(seed)
     if np.dtype(dtype).kind == "u":
@@ -283,3 +290,31 @@ def test_chunks_do_not_depend_on_the_coarse_levels():
                                 affine=True)
         rects = pd._reach(plan, 4096, 4096, 13, (512, 512, 256, 256))
         assert rects[0][2] > 0 and all(r[2] == 0 for r in rects[5:]), (filt, rects)
+
+
+def _ancestors(graph, key):
+    from dask.core import get_dependencies
+    seen, todo = set(), [key]
+    while todo:
+        k = todo.pop()
+        for d in get_dependencies(graph, k):
+            if d not in seen:
+                seen.add(d)
+                todo.append(d)
+    return seen
+
+
+@pytest.mark.parametrize("min_side", [8, 256])
+def test_a_warp_chunk_depends_on_the_source_under_it(monkeypatch, min_side):
+    """Coarse levels are chunked finer level by level, so that an output chunk depends on the
+    source blocks under its footprints (and their neighbours), at every level it reads, not on the
+    whole image: what lets a worker free the source as the warp moves on."""
+    monkeypatch.setattr(pd, "_MIN_LEVEL_SIDE", min_side)
+    src = da.zeros((8192, 8192, 3), dtype=np.uint8, chunks=(1024, 1024, 3))
+    out = pd.warp_affine(src, _rot(20, 2.0, 4096, 4096, 2048, 2048), (4096, 4096), inverse_map=True, chunks=512)
+    graph = dict(out.__dask_graph__())
+    for key in [(out.name, 3, 4, 0), (out.name, 0, 0, 0), (out.name, 7, 2, 0)]:
+        blocks = {k for k in _ancestors(graph, key) if isinstance(k, tuple) and k[0] == src.name}
+        # The chunk's source footprint (about 1.4 x 1024 texels wide, rotated) touches 2 x 2 to
+        # 3 x 3 blocks; the windows of its coarsest level (3) and their taps add a ring.
+        assert 0 < len(blocks) <= 16, (key, len(blocks))

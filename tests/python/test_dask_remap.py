@@ -12,7 +12,7 @@ import parvo
 da = pytest.importorskip("dask.array")
 import parvo.dask as pd  # noqa: E402
 
-from test_dask import FILTERS_CHUNKED, _same, _src  # noqa: E402
+from test_dask import FILTERS_CHUNKED, _same, _small_level_chunks, _src  # noqa: E402, F401
 
 
 def _grid(rows, cols):
