@@ -69,8 +69,12 @@ class TextureCore:
     ) -> TextureCore: ...
     @staticmethod
     def from_windows(
-        size: Tuple[int, int], srgb: bool, windows: List[Tuple[npt.NDArray[Any], Tuple[int, int]]]
+        size: Tuple[int, int],
+        srgb: bool,
+        windows: List[Tuple[npt.NDArray[Any], Tuple[int, int]]],
+        sat: Optional[Tuple[npt.NDArray[Any], Tuple[int, int], Tuple[float, float, float, float]]] = None,
     ) -> TextureCore: ...
+    def sat_terms(self) -> Tuple[npt.NDArray[Any], Tuple[float, float, float, float]]: ...
     # Fixed when the texture is built (read-only fields of a frozen class).
     width: Final[int]
     height: Final[int]

@@ -224,7 +224,8 @@ def _pyramid3(img: "da.Array", use_srgb: bool, mip_filter: str, side: Tuple[int,
     # Level 0 as the texture stores it: the image, except float sRGB, stored decoded.
     levels = [_da.map_blocks(_decode, img, use_srgb, dtype=np.float32, meta=np.empty((0, 0, 0), np.float32))
               if (stored == "float32" and use_srgb) else img]
-    lin, srgb0 = img, use_srgb  # level 1 decodes its windows of the stored level 0
+    lin = img
+    srgb0: Optional[bool] = use_srgb  # level 1 decodes its windows of the stored level 0
     h, w = int(img.shape[0]), int(img.shape[1])
     k = 0
     while mipmaps and (w > 1 or h > 1):
@@ -318,7 +319,9 @@ def _windows(fp: Tuple[float, ...], plan: Union[_WarpPlan, _RemapPlan], w: int, 
     k = 3.0 if plan.filter == "ewa" else 2.0
     xlo, xhi, ylo, yhi = xlo - k * ex, xhi + k * ex, ylo - k * ey, yhi + k * ey
     first, last = 0, len(sizes) - 1
-    if plan.derivatives and len(sizes) > 1:
+    if plan.filter == "sat":
+        first = last = 0  # the table of level 0, and level 0's texels for small footprints
+    elif plan.derivatives and len(sizes) > 1:
         sp = plan.sampler
 
         def level(s: float) -> float:
@@ -377,39 +380,135 @@ _STORED_DTYPE: Dict[Any, np.dtype[Any]] = {np.dtype(np.uint8): np.dtype(np.uint8
                                            np.dtype(np.float64): np.dtype(np.float32)}
 
 
-def _window_cores(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source
-                  ) -> List[_parvo.TextureCore]:
+def _window_cores(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source,
+                  sats: Optional[List[Any]] = None) -> List[_parvo.TextureCore]:
     """Per channel group, the window texture of the level windows a chunk reads (``blocks`` /
-    ``metas``: per group, per level, the covering blocks and (origin, rect))."""
+    ``metas``: per group, per level, the covering blocks and (origin, rect)), with its window
+    of the summed-area table where ``sats`` gives one per group (:func:`_sat_keys`)."""
     cores = []
-    for (a, b), gblocks, gmeta in zip(src.groups(), blocks, metas):
+    for g, ((a, b), gblocks, gmeta) in enumerate(zip(src.groups(), blocks, metas)):
         wins = []
         for lb, (origin, rect) in zip(gblocks, gmeta):
             if rect[2] == 0 or rect[3] == 0:
                 wins.append((np.empty((0, 0, b - a), _STORED_DTYPE[src.dtype]), (0, 0)))
             else:
                 wins.append((_cut(lb, origin, rect), (rect[0], rect[1])))
-        cores.append(_parvo.TextureCore.from_windows((src.width, src.height), src.group_srgb(a), wins))
+        sat = None if sats is None else _sat_window(*sats[g])
+        cores.append(_parvo.TextureCore.from_windows((src.width, src.height), src.group_srgb(a), wins, sat))
     return cores
 
 
 def _warp_chunk(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source,
-                plan: _WarpPlan, window: Tuple[int, int, int, int]) -> AnyArray:
+                plan: _WarpPlan, window: Tuple[int, int, int, int], sats: Optional[List[Any]] = None) -> AnyArray:
     """One output chunk: the window textures, then the native warp of that rectangle of the output."""
-    return _native_into(src, _window_cores(blocks, metas, src), window[2], window[3], plan.filter, plan.cval, None,
+    return _native_into(src, _window_cores(blocks, metas, src, sats), window[2], window[3], plan.filter, plan.cval,
+                        None,
                         lambda core, border, cv4, ewa, dst, scale: plan.run(core, border, cv4, ewa, dst, scale,
                                                                            window))
+
+
+def _sat_terms(block: AnyArray, srgb: bool) -> AnyArray:
+    """The values the summed-area table of level 0 sums, for a block of the image (int64 for
+    8- and 16-bit, exact; float64 for float)."""
+    terms: AnyArray = Texture(block, srgb, mipmaps=False)._core.sat_terms()[0]
+    return terms
+
+
+def _row_prefix(block: AnyArray, left: Optional[AnyArray]) -> AnyArray:
+    """Row prefix sums of a block, continuing from the block to its left: the carry is
+    prepended, so that each sum is the previous one plus one term, left to right from 0
+    (the order of the texture's own table; exact for integers in any order)."""
+    carry = np.zeros((block.shape[0], 1, block.shape[2]), block.dtype) if left is None else left[:, -1:]
+    r: AnyArray = np.cumsum(np.concatenate([carry, block], axis=1), axis=1)[:, 1:]
+    return r
+
+
+def _column_prefix(block: AnyArray, above: Optional[AnyArray]) -> AnyArray:
+    """Column sums of row-prefixed blocks, continuing from the block above; the first block's
+    carry is -0.0, which adds nothing (the table's first row is the row prefix as it is)."""
+    if above is None:
+        carry = np.full((1,) + block.shape[1:], -0.0 if block.dtype.kind == "f" else 0, block.dtype)
+    else:
+        carry = above[-1:]
+    r: AnyArray = np.cumsum(np.concatenate([carry, block], axis=0), axis=0)[1:]
+    return r
+
+
+def _sat_table(part: "da.Array", srgb: bool) -> Tuple["da.Array", Tuple[float, float, float, float]]:
+    """The summed-area table of a channel group of the image as a dask array: entry (j, i) is
+    the table's S(i + 1, j + 1) (the table's zero first row and column are not stored), bit for
+    bit the texture's own (``SatTable::build``), with the scale from a sum to linear values.
+    Each block's row sums wait for the block to its left, its column sums for the block above."""
+    dt = np.float64 if part.dtype == np.float32 else np.int64
+    c = int(part.shape[2])
+    _, scale = Texture(np.zeros((1, 1, c), part.dtype), srgb, mipmaps=False)._core.sat_terms()
+    terms = _da.map_blocks(_sat_terms, part, srgb, dtype=dt, meta=np.empty((0, 0, 0), dt))
+    tok = tokenize(terms.name)
+    rname, sname = "parvo-sat-rows-" + tok, "parvo-sat-" + tok
+    nr, nc = len(part.chunks[0]), len(part.chunks[1])
+    layer: Dict[Any, Any] = {}
+    for i in range(nr):
+        for j in range(nc):
+            layer[(rname, i, j, 0)] = (_row_prefix, (terms.name, i, j, 0), None if j == 0 else (rname, i, j - 1, 0))
+    for i in range(nr):
+        for j in range(nc):
+            layer[(sname, i, j, 0)] = (_column_prefix, (rname, i, j, 0), None if i == 0 else (sname, i - 1, j, 0))
+    graph = _HighLevelGraph.from_collections(sname, layer, dependencies=[terms])
+    table: "da.Array" = _da.Array(graph, sname, part.chunks, dtype=dt, meta=np.empty((0, 0, 0), dt))
+    return table, scale
+
+
+def _sat_keys(tables: List[Tuple["da.Array", Tuple[float, float, float, float]]], rect0: Tuple[int, int, int, int]
+              ) -> List[Any]:
+    """Per channel group, what :func:`_sat_window` needs for the table entries around the level-0
+    window ``rect0`` (x0, y0, w, h): entries x0..x0 + w and y0..y0 + h of the (W + 1) x (H + 1)
+    table, the corners of every texel of the window."""
+    x0, y0, w, h = rect0
+    out = []
+    for table, scale in tables:
+        # Table entry k >= 1 is element k - 1 of the stored array; entry 0 is zero.
+        sx, sy = max(x0, 1) - 1, max(y0, 1) - 1
+        sw, sh = x0 + w - sx, y0 + h - sy
+        keys, origin = _covering(table, (sx, sy, sw, sh))
+        # A list, not a tuple: dask replaces the keys inside lists of a task's arguments.
+        out.append([keys, origin, (sx, sy, sw, sh), (x0, y0, w + 1, h + 1), scale])
+    return out
+
+
+def _sat_window(keys: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
+                want: Tuple[int, int, int, int], scale: Tuple[float, float, float, float]
+                ) -> Tuple[AnyArray, Tuple[int, int], Tuple[float, float, float, float]]:
+    """The table window ``want`` (x0, y0, w, h in table entries) from the stored blocks: the
+    entries of ``have`` placed after the zero first row / column where the window starts at 0."""
+    part = _cut(keys, origin, have)
+    x0, y0, w, h = want
+    win = np.zeros((h, w, part.shape[2]), part.dtype)
+    win[h - part.shape[0]:, w - part.shape[1]:] = part
+    return win, (x0, y0), scale
 
 
 def _source_pyramids(arg: "da.Array", src: _Source, mipmaps: bool) -> List[List["da.Array"]]:
     """Per channel group of ``src``, the stored levels of the dask image ``arg`` (level 0 only
     without ``mipmaps``), each level chunked as the image."""
+    img_side = (int(arg.chunks[0][0]), int(arg.chunks[1][0]))
+    return [_pyramid3(part, src.group_srgb(a), "box", img_side, mipmaps, halve=True)
+            for (a, _), part in zip(src.groups(), _group_parts(arg, src))]
+
+
+def _group_parts(arg: "da.Array", src: _Source) -> List["da.Array"]:
+    """The image as 3-D float32-or-stored dask arrays, one per channel group of ``src``."""
     img3: Any = arg[:, :, None] if arg.ndim == 2 else arg
     if arg.dtype == np.float64:
         img3 = img3.astype(np.float32)  # as parvo.Texture does
-    img_side = (int(img3.chunks[0][0]), int(img3.chunks[1][0]))
-    return [_pyramid3(img3[:, :, a:b].rechunk({2: -1}), src.group_srgb(a), "box", img_side, mipmaps, halve=True)
-            for a, b in src.groups()]
+    return [img3[:, :, a:b].rechunk({2: -1}) for a, b in src.groups()]
+
+
+def _sat_tables(arg: "da.Array", src: _Source, filter: str
+                ) -> Optional[List[Tuple["da.Array", Tuple[float, float, float, float]]]]:
+    """The summed-area tables of the channel groups where ``filter`` is ``sat``."""
+    if filter != "sat":
+        return None
+    return [_sat_table(part, src.group_srgb(a)) for (a, _), part in zip(src.groups(), _group_parts(arg, src))]
 
 
 def _level_keys(pyramids: List[List["da.Array"]], rects: List[Tuple[int, int, int, int]]
@@ -461,11 +560,9 @@ def _dask_warp(image: Any, m: Any, output_shape: Any, chunks: _Chunks, inverse_m
     arg, src = _dask_image(image, srgb)
     plan, _ = _plan_warp(src, m, output_shape, inverse_map, filter, border, cval, None, sampler, affine=affine,
                          limit=False)
-    if plan.filter == "sat":
-        raise ValueError("filter: 'sat' reads a summed-area table of the whole image, which no chunk has; "
-                         "use 'aniso', 'ewa' or another filter of parvo.FILTERS")
     crow, ccol = _chunk_side(DEFAULT_CHUNK if chunks is None else chunks, arg)
     pyramids = _source_pyramids(arg, src, plan.mipmaps)
+    tables = _sat_tables(arg, src, plan.filter)
     levels = len(pyramids[0])
     rows, cols = _blocks(plan.rows, crow), _blocks(plan.cols, ccol)
     name = "parvo-warp-" + tokenize(arg.name, plan.mlist, plan.filter, plan.wrap, plan.reflect, plan.cval.tolist(),
@@ -474,9 +571,15 @@ def _dask_warp(image: Any, m: Any, output_shape: Any, chunks: _Chunks, inverse_m
     for bi, (r0, rh) in enumerate(zip(_starts(rows), rows)):
         for bj, (c0, cw) in enumerate(zip(_starts(cols), cols)):
             window = (r0, c0, rh, cw)
-            blocks, metas = _level_keys(pyramids, _reach(plan, src.width, src.height, levels, window))
-            layer[_chunk_key(name, bi, bj, src)] = (_warp_chunk, blocks, metas, src, plan, window)
-    return _output(name, layer, [lv for pyr in pyramids for lv in pyr], rows, cols, src)
+            rects = _reach(plan, src.width, src.height, levels, window)
+            blocks, metas = _level_keys(pyramids, rects)
+            sats = None if tables is None else _sat_keys(tables, rects[0])
+            layer[_chunk_key(name, bi, bj, src)] = (_warp_chunk, blocks, metas, src, plan, window, sats)
+    return _output(name, layer, _deps(pyramids, tables), rows, cols, src)
+
+
+def _deps(pyramids: List[List["da.Array"]], tables: Optional[List[Tuple["da.Array", Any]]]) -> List[Any]:
+    return [lv for pyr in pyramids for lv in pyr] + [t for t, _ in tables or []]
 
 
 def _sampler_token(sp: _SamplerParams) -> List[float]:
@@ -499,8 +602,10 @@ def warp_perspective(image: Any, H: Any, output_shape: Any, *, chunks: _Chunks =
     chunks) under the windows its pixels' footprints reach, so a task's
     memory is bounded by its window, not by the image.
 
-    ``filter="sat"`` is refused: its summed-area table spans the whole
-    image. A ``"bilinear"`` warp of a uint8 image reads the texture as
+    ``filter="sat"`` sums the table of level 0 block by block (each block's
+    sums continue from its left and upper neighbours': 8 bytes per channel
+    per texel, as in memory) and gives each chunk the window of it that its
+    footprints' rectangles reach. A ``"bilinear"`` warp of a uint8 image reads the texture as
     ``parvo.warp_perspective`` does for a ``parvo.Texture(img,
     mipmaps=False)`` (the in-memory warp of a uint8 array samples it where
     it lies instead: the same bytes for RGB and RGBA, within 1 code for
@@ -510,7 +615,7 @@ def warp_perspective(image: Any, H: Any, output_shape: Any, *, chunks: _Chunks =
     ------
     TypeError, ValueError
         As :func:`parvo.warp_perspective`; TypeError if ``image`` is not a
-        dask array; ValueError for ``filter="sat"`` or bad ``chunks``.
+        dask array; ValueError for bad ``chunks``.
     """
     sp = _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp, probe_density)
     return _dask_warp(image, H, output_shape, chunks, inverse_map, filter, border, cval, srgb, sp, affine=False)
@@ -635,12 +740,13 @@ def _remap_stats(map_blocks: List[List[AnyArray]], origin: Tuple[int, int], have
 
 def _remap_chunk(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source, plan: _RemapPlan,
                  map_blocks: List[List[AnyArray]], origin: Tuple[int, int], have: Tuple[int, int, int, int],
-                 inner: Tuple[int, int, int, int], jac: Optional[AnyArray]) -> AnyArray:
+                 inner: Tuple[int, int, int, int], jac: Optional[AnyArray], sats: Optional[List[Any]] = None
+                 ) -> AnyArray:
     """One output chunk of a remap: its coordinates from its maps' window, the window textures,
     then the native remap of those pixels."""
     uv, dx, dy, _ = _chunk_coords(map_blocks, origin, have, inner, jac, (src.width, src.height), plan.derivatives)
-    return _native_into(src, _window_cores(blocks, metas, src), inner[2], inner[3], plan.filter, plan.cval, None,
-                        plan.at((uv, dx, dy)))
+    return _native_into(src, _window_cores(blocks, metas, src, sats), inner[2], inner[3], plan.filter, plan.cval,
+                        None, plan.at((uv, dx, dy)))
 
 
 def remap(image: Any, map_x: Any, map_y: Any = None, *, chunks: _Chunks = None, filter: str = DEFAULT_FILTER,
@@ -665,21 +771,18 @@ def remap(image: Any, map_x: Any, map_y: Any = None, *, chunks: _Chunks = None, 
     the current scheduler), and again when the result is computed. numpy
     maps are put into the graph whole; pass dask arrays for large maps.
 
-    ``filter="sat"`` is refused, and ``"bilinear"`` on uint8 reads the
-    texture, as in :func:`parvo.dask.warp_perspective`.
+    ``filter="sat"`` and ``"bilinear"`` on uint8 work as in
+    :func:`parvo.dask.warp_perspective`.
 
     Raises
     ------
     TypeError, ValueError
         As :func:`parvo.remap`; TypeError if ``image`` is not a dask array;
-        ValueError for ``filter="sat"`` or bad ``chunks``.
+        ValueError for bad ``chunks``.
     """
     arg, src = _dask_image(image, srgb)
     plan = _RemapPlan(src, filter, border, cval, _SamplerParams(lod_bias, min_lod, max_lod, max_aniso, spp,
                                                                 probe_density))
-    if plan.filter == "sat":
-        raise ValueError("filter: 'sat' reads a summed-area table of the whole image, which no chunk has; "
-                         "use 'aniso', 'ewa' or another filter of parvo.FILTERS")
     maps, rows, cols, side = _dask_maps(map_x, map_y, chunks)
     grid = (_blocks(rows, side[0]), _blocks(cols, side[1]))
     jac = _dask_jacobian(jacobian, rows, cols, grid)
@@ -709,11 +812,15 @@ def remap(image: Any, map_x: Any, map_y: Any = None, *, chunks: _Chunks = None, 
     stats: AnyArray = np.asarray(stats_array.compute())
     mipmaps = plan.derivatives and _needs_mipmaps(plan.filter, float(stats[:, :, _STATS - 1].max()))
     pyramids = _source_pyramids(arg, src, mipmaps)
+    tables = _sat_tables(arg, src, plan.filter)
     levels = len(pyramids[0])
     layer: Dict[Any, Any] = {}
     for (bi, bj), (keys, origin, have, inner, jkey) in chunk_args.items():
         fp = tuple(float(v) for v in stats[bi, bj, :_STATS - 1])
-        blocks, metas = _level_keys(pyramids, _windows(fp, plan, src.width, src.height, levels))
+        rects = _windows(fp, plan, src.width, src.height, levels)
+        blocks, metas = _level_keys(pyramids, rects)
+        # A chunk without source points still needs a table to sample sat from (it reads none).
+        sats = None if tables is None else _sat_keys(tables, rects[0] if rects[0][2] else (0, 0, 1, 1))
         layer[_chunk_key(name, bi, bj, src)] = (_remap_chunk, blocks, metas, src, plan, keys, origin, have, inner,
-                                                jkey)
-    return _output(name, layer, [lv for pyr in pyramids for lv in pyr] + deps, grid[0], grid[1], src)
+                                                jkey, sats)
+    return _output(name, layer, _deps(pyramids, tables) + deps, grid[0], grid[1], src)

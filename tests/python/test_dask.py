@@ -180,7 +180,7 @@ def _same(a, b, what):
     assert ok, f"{what}: {np.count_nonzero(a != b)} of {a.size} values differ, max {np.max(np.abs(a.astype(float) - b))}"
 
 
-FILTERS_CHUNKED = [f for f in parvo.FILTERS if f != "sat"]
+FILTERS_CHUNKED = list(parvo.FILTERS)
 IMG_RGB8 = _src((300, 320, 3), np.uint8, 1)
 
 
@@ -217,7 +217,7 @@ DTYPE_CASES = [
 
 @pytest.mark.parametrize("warp", list(WARPS))
 @pytest.mark.parametrize("shape,dtype,srgb", DTYPE_CASES)
-@pytest.mark.parametrize("filter", ["aniso", "trilinear", "ewa"])
+@pytest.mark.parametrize("filter", ["aniso", "trilinear", "ewa", "sat"])
 def test_dtypes_warps_and_chunkings_chunked_equal_in_memory(shape, dtype, srgb, warp, filter):
     img = _src(shape, dtype, seed=len(shape) + 7)
     for chunks, src_chunks in [((19, 29), (41, 64)), (32, (100, 300)), (1000, (280, 300))]:
@@ -266,8 +266,6 @@ def test_warp_arguments_are_checked():
     eye = np.eye(3)
     with pytest.raises(TypeError, match="image: expected a dask"):
         pd.warp_perspective(np.zeros((4, 4)), eye, (4, 4))
-    with pytest.raises(ValueError, match="filter: 'sat'"):
-        pd.warp_perspective(img, eye, (4, 4), filter="sat")
     with pytest.raises(ValueError, match="H"):
         pd.warp_perspective(img, np.zeros((3, 3)), (4, 4))
     with pytest.raises(ValueError, match="chunks"):
@@ -318,3 +316,19 @@ def test_a_warp_chunk_depends_on_the_source_under_it(monkeypatch, min_side):
         # The chunk's source footprint (about 1.4 x 1024 texels wide, rotated) touches 2 x 2 to
         # 3 x 3 blocks; the windows of its coarsest level (3) and their taps add a ring.
         assert 0 < len(blocks) <= 16, (key, len(blocks))
+
+
+@pytest.mark.parametrize("dtype,srgb", [(np.uint8, None), (np.uint16, True), (np.float32, False),
+                                        (np.float32, True)])
+def test_the_chunked_summed_area_table_is_the_textures(dtype, srgb):
+    """sat from a table summed block by block (rows left to right, then columns top to bottom,
+    each block continuing from its neighbour's last sums) equals the texture's own table bit
+    for bit: exact for the integer tables, the same additions in the same order for float.
+    Blocks of 7 x 5 texels, so every window spans many of them."""
+    img = _src((120, 90, 3), dtype, seed=21)
+    m = _rot(17, 2.6, 45, 60, 15, 12)
+    for border in ("constant", "wrap", "edge"):
+        want = parvo.warp_perspective(img, m, (24, 30), inverse_map=True, filter="sat", border=border, srgb=srgb)
+        got = pd.warp_perspective(da.from_array(img, chunks=(7, 5, 3)), m, (24, 30), inverse_map=True,
+                                  chunks=(6, 7), filter="sat", border=border, srgb=srgb).compute()
+        _same(want, got, f"{dtype} {srgb} {border}")

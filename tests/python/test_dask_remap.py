@@ -108,7 +108,7 @@ DTYPE_CASES = [
 
 @pytest.mark.parametrize("maps", list(MAPS))
 @pytest.mark.parametrize("shape,dtype,srgb", DTYPE_CASES)
-@pytest.mark.parametrize("filter", ["aniso", "trilinear", "ewa"])
+@pytest.mark.parametrize("filter", ["aniso", "trilinear", "ewa", "sat"])
 def test_dtypes_maps_and_chunkings_chunked_remap_equals_in_memory(shape, dtype, srgb, maps, filter):
     img = _src(shape, dtype, seed=len(shape) + 3)
     mx, my = MAPS[maps]
@@ -197,14 +197,15 @@ def test_a_big_shrink_reads_windows_and_tasks_pickle_small():
     _same(parvo.remap(img, mx, my), out.compute(), "1/16 remap")
 
 
-def test_a_chunk_without_source_points_is_cval():
+@pytest.mark.parametrize("filter", ["aniso", "sat"])
+def test_a_chunk_without_source_points_is_cval(filter):
     mx, my = (m.copy() for m in MAPS["barrel"])
     mx[:20, :30] = np.nan
-    got = pd.remap(da.from_array(IMG, chunks=(64, 64, 3)), mx, my, chunks=(20, 30), cval=(1, 2, 3))
+    got = pd.remap(da.from_array(IMG, chunks=(64, 64, 3)), mx, my, chunks=(20, 30), cval=(1, 2, 3), filter=filter)
     tasks = [t for t in _chunk_tasks(got)]
     assert min(_held(t) for t in tasks) == 0  # the all-NaN chunk holds no texel
     res = got.compute()
-    _same(parvo.remap(IMG, mx, my, cval=(1, 2, 3)), res, "NaN chunk")
+    _same(parvo.remap(IMG, mx, my, cval=(1, 2, 3), filter=filter), res, "NaN chunk")
     assert np.all(res[:20, :30] == [1, 2, 3])
 
 
@@ -225,8 +226,6 @@ def test_remap_arguments_are_checked():
     mx, my = _shrink(1, 4, 4)
     with pytest.raises(TypeError, match="image: expected a dask"):
         pd.remap(np.zeros((4, 4)), mx, my)
-    with pytest.raises(ValueError, match="filter: 'sat'"):
-        pd.remap(img, mx, my, filter="sat")
     with pytest.raises(TypeError, match="map_x: expected a real-valued"):
         pd.remap(img, np.array([["a"]]), my)
     with pytest.raises(TypeError, match="map_y: expected a real-valued"):

@@ -40,7 +40,7 @@ pub use footprint::{strata, Axes};
 pub use lod::{choose_levels, fast_log2, lambda_base, LevelChoice, LodParams};
 pub use reference::{bspline_weights, catmull_rom_weights, mitchell_netravali_weights};
 pub use texture::{
-    colour_channels, level_sizes, Level, Limits, PyramidFilter, SampleType, SatTable, Texels, Texture, TextureOptions,
+    colour_channels, level_sizes, Level, Limits, PyramidFilter, SampleType, SatTable, SatTerms, Texels, Texture, TextureOptions,
 };
 pub use types::{
     Backend, Cost, CostProfile, Lod, Sampler, Stats, MAX_ANISO, MAX_EWA_TEXELS_PER_LEVEL, MAX_PROBES, MAX_SPP,

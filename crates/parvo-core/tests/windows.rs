@@ -100,7 +100,7 @@ fn windows_sample_as_the_whole_texture() {
 }
 
 #[test]
-fn window_textures_check_their_rectangles_and_refuse_sat() {
+fn window_textures_check_their_rectangles_and_refuse_sat_without_a_table() {
     let t = Texture::from_u8(&noise(16 * 16 * 4, 1), 16, 16, 4, TextureOptions::default()).unwrap();
     let bad = Texture::from_windows(16, 16, 4, false, Texels::U8(vec![0; 4]), &[Rect { x0: 15, y0: 0, w: 2, h: 1 }]);
     assert!(bad.unwrap_err().to_string().contains("rects[0]"));
@@ -136,4 +136,77 @@ fn tiny_windows_take_the_whole_textures_backend() {
     t.sample(&s, &pts, lod, &mut a).unwrap();
     win.sample(&s, &pts, lod, &mut b).unwrap();
     assert_eq!(a.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), b.iter().map(|x| x.to_bits()).collect::<Vec<_>>());
+}
+
+/// The (w + 1) x (h + 1) summed-area table of `terms` (Crow 1984: S(i, j) = the sum over
+/// [0, i) x [0, j)), rows summed left to right from 0, then columns top to bottom, with the
+/// window `x0..x0 + tw`, `y0..y0 + th` of it cut out.
+fn table_window<T: Copy + Default + std::ops::Add<Output = T>>(
+    terms: &[T],
+    (w, h, c): (usize, usize, usize),
+    (x0, y0, tw, th): (usize, usize, usize, usize),
+) -> Vec<T> {
+    let mut s = vec![T::default(); (w + 1) * (h + 1) * c];
+    for j in 0..h {
+        let mut acc = vec![T::default(); c];
+        for i in 0..w {
+            for ch in 0..c {
+                acc[ch] = acc[ch] + terms[(j * w + i) * c + ch];
+                s[((j + 1) * (w + 1) + i + 1) * c + ch] = acc[ch];
+            }
+        }
+    }
+    for j in 2..=h {
+        for k in 0..(w + 1) * c {
+            s[j * (w + 1) * c + k] = s[j * (w + 1) * c + k] + s[(j - 1) * (w + 1) * c + k];
+        }
+    }
+    let mut out = Vec::with_capacity(tw * th * c);
+    for j in y0..y0 + th {
+        out.extend_from_slice(&s[(j * (w + 1) + x0) * c..(j * (w + 1) + x0 + tw) * c]);
+    }
+    out
+}
+
+#[test]
+fn a_window_of_the_summed_area_table_samples_sat_as_the_whole_table() {
+    use parvo_core::{SatTable, SatTerms};
+    // Footprints up to ~6 texels around uv (0.5, 0.45); the window holds level 0's middle
+    // and the table entries at the corners of its texels.
+    let m = 48usize;
+    let pts: Vec<[f32; 2]> = (0..m).map(|i| [0.42 + 0.16 * (i % 8) as f32 / 8.0, 0.38 + 0.14 * (i / 8) as f32 / 6.0]).collect();
+    let dx: Vec<[f32; 2]> = (0..m).map(|i| [0.001 + 0.05 * (i % 5) as f32 / 40.0, 0.01 * (i % 3) as f32 / 8.0]).collect();
+    let dy: Vec<[f32; 2]> = (0..m).map(|i| [-0.004 * (i % 4) as f32 / 8.0, 0.002 + 0.05 * (i % 7) as f32 / 56.0]).collect();
+    for (name, t) in textures() {
+        let (w, h, c) = (t.width() as usize, t.height() as usize, t.channels() as usize);
+        let r0 = Rect { x0: w / 4, y0: h / 5, w: w / 2, h: h / 2 };
+        let mut rects = vec![r0];
+        rects.extend(t.levels()[1..].iter().map(|_| Rect::full(0, 0)));
+        let tw = (r0.x0, r0.y0, r0.w + 1, r0.h + 1);
+        let (terms, scale) = SatTable::terms(&t);
+        let data = match &terms {
+            SatTerms::I64(v) => SatTerms::I64(table_window(v, (w, h, c), tw)),
+            SatTerms::F64(v) => SatTerms::F64(table_window(v, (w, h, c), tw)),
+        };
+        let table = SatTable::window(w, h, c, scale, data, tw.0, tw.1, tw.2, tw.3).unwrap();
+        let win = window_of(&t, &rects).with_sat_window(table).unwrap();
+        for wrap in [Wrap::ClampToEdge, Wrap::ClampToBorder, Wrap::Repeat] {
+            let mut s = Sampler::new(Filter::Sat, wrap);
+            s.border = [0.25, 0.5, 0.75, 1.0];
+            let (mut a, mut b) = (vec![0.0f32; m * c], vec![0.0f32; m * c]);
+            let lod = Lod::Derivatives { duv_dx: &dx, duv_dy: &dy };
+            let sa = t.sample(&s, &pts, lod, &mut a).unwrap();
+            let sb = win.sample(&s, &pts, lod, &mut b).unwrap();
+            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                assert_eq!(x.to_bits(), y.to_bits(), "{name} {wrap} value {i}: {x} vs {y}");
+            }
+            assert_eq!(sa, sb, "{name} {wrap}: the counters");
+        }
+        // Windows that do not fit the table, or a table of another texture, are errors.
+        let small = SatTerms::I64(vec![0; 4 * c]);
+        assert!(SatTable::window(w, h, c, scale, small.clone(), w, 0, 2, 2).is_err(), "{name}");
+        assert!(SatTable::window(w, h, c, scale, small, 0, 0, 2, 3).is_err(), "{name}");
+        let other = SatTable::window(w + 1, h, c, scale, SatTerms::F64(vec![0.0; c]), 0, 0, 1, 1).unwrap();
+        assert!(window_of(&t, &rects).with_sat_window(other).is_err(), "{name}");
+    }
 }

@@ -25,6 +25,15 @@ fn core_err(e: parvo_core::Error) -> PyErr {
 
 /// The binding's own argument checks: InvalidArgumentError (a ValueError), `arg`
 /// the name before the message's first colon.
+/// A C-contiguous array's values, or an error naming it.
+fn contiguous<'a, T: numpy::Element>(name: &str, a: &'a PyReadonlyArray3<'_, T>) -> PyResult<&'a [T]> {
+    a.as_slice().map_err(|_| arg_err(format!("{name}: must be C-contiguous")))
+}
+
+fn shape3<T: numpy::Element>(a: &PyReadonlyArray3<'_, T>) -> [usize; 3] {
+    [a.shape()[0], a.shape()[1], a.shape()[2]]
+}
+
 fn arg_err(msg: impl Into<String>) -> PyErr {
     let m = msg.into();
     let arg = m.split_once(':').map(|(a, _)| a.to_string());
@@ -353,13 +362,18 @@ impl TextureCore {
     }
 
     /// A window texture (`Texture::from_windows`) of a `size` (w, h) texture:
-    /// `windows` is, per level, ((h, w, C) stored values of one dtype, (x0, y0)).
+    /// `windows` is, per level, ((h, w, C) stored values of one dtype, (x0, y0));
+    /// `sat`, a window of its summed-area table: ((th, tw, C) int64 or float64
+    /// entries, (x0, y0) of the first in the (w + 1) x (h + 1) table, the scale of
+    /// `sat_terms`).
     #[staticmethod]
+    #[pyo3(signature = (size, srgb, windows, sat=None))]
     fn from_windows(
         py: Python<'_>,
         size: (u32, u32),
         srgb: bool,
         windows: Vec<(Bound<'_, PyAny>, (usize, usize))>,
+        sat: Option<(Bound<'_, PyAny>, (usize, usize), (f64, f64, f64, f64))>,
     ) -> PyResult<Self> {
         fn gather<'py, T: numpy::Element + Copy + Send>(
             windows: &[(Bound<'py, PyAny>, (usize, usize))],
@@ -403,7 +417,39 @@ impl TextureCore {
                 "windows: expected (array, (x0, y0)) pairs of 3-D uint8, uint16 or float32 arrays",
             ));
         };
-        Ok(TextureCore::new(Arc::new(t.map_err(core_err)?)))
+        let mut t = t.map_err(core_err)?;
+        if let Some((a, (x0, y0), sc)) = sat {
+            let (data, [th, tw, c]) = if let Ok(a) = a.extract::<PyReadonlyArray3<'_, i64>>() {
+                (parvo_core::SatTerms::I64(contiguous("sat", &a)?.to_vec()), shape3(&a))
+            } else if let Ok(a) = a.extract::<PyReadonlyArray3<'_, f64>>() {
+                (parvo_core::SatTerms::F64(contiguous("sat", &a)?.to_vec()), shape3(&a))
+            } else {
+                return Err(pyo3::exceptions::PyTypeError::new_err("sat: expected a 3-D int64 or float64 array"));
+            };
+            let table = parvo_core::SatTable::window(
+                size.0 as usize, size.1 as usize, c, [sc.0, sc.1, sc.2, sc.3], data, x0, y0, tw, th,
+            )
+            .map_err(core_err)?;
+            t = t.with_sat_window(table).map_err(core_err)?;
+        }
+        Ok(TextureCore::new(Arc::new(t)))
+    }
+
+    /// The values the texture's summed-area table sums, (h, w, C) int64 (8- and 16-bit:
+    /// exact) or float64, and the scale from a sum to linear values, per channel
+    /// (`SatTable::terms`; parvo.dask sums them chunk by chunk).
+    fn sat_terms<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (f64, f64, f64, f64))> {
+        if self.inner.is_window() {
+            return Err(arg_err("sat_terms: a window texture holds part of level 0 only"));
+        }
+        let t = self.inner.clone();
+        let (terms, sc) = guarded(py, move || parvo_core::SatTable::terms(&t))?;
+        let shape = [self.height as usize, self.width as usize, self.channels as usize];
+        let a = match terms {
+            parvo_core::SatTerms::I64(v) => PyArray1::from_vec(py, v).reshape(shape)?.into_any(),
+            parvo_core::SatTerms::F64(v) => PyArray1::from_vec(py, v).reshape(shape)?.into_any(),
+        };
+        Ok((a, (sc[0], sc[1], sc[2], sc[3])))
     }
 
     #[staticmethod]

@@ -10,7 +10,7 @@ mod sat_table;
 pub use build::encode_linear;
 pub use mip::{source_window, PyramidFilter, Rect};
 pub(crate) use pool::{parked_bytes, release, set_limit};
-pub use sat_table::SatTable;
+pub use sat_table::{SatTable, SatTerms};
 
 use crate::codec::{self as srgb, linear8_lut};
 use crate::error::{Error, Result};
@@ -225,8 +225,8 @@ impl Texture {
     /// those of the whole texture, so sampling gives what the whole texture
     /// gives, bit for bit, wherever every texel a filter reads lies in the
     /// windows; a read outside them is a caller's error (the result is then
-    /// wrong, never a read outside the storage). `sat` cannot be sampled
-    /// (its table needs the whole of level 0).
+    /// wrong, never a read outside the storage). `sat` samples a window of
+    /// the whole texture's table given with [`Texture::with_sat_window`].
     pub fn from_windows(
         width: u32,
         height: u32,
@@ -293,6 +293,25 @@ impl Texture {
             sat: std::sync::OnceLock::new(),
             windowed: true,
         })
+    }
+
+    /// A window texture that samples `sat` from `table`, a window of the whole texture's
+    /// summed-area table ([`SatTable::window`]) of the same size and channels.
+    pub fn with_sat_window(self, table: SatTable) -> Result<Texture> {
+        if !self.windowed {
+            return Err(Error::arg("sat", "a whole texture builds its own table"));
+        }
+        if (table.w, table.h, table.c) != (self.width as usize, self.height as usize, self.channels as usize) {
+            return Err(Error::arg(
+                "sat",
+                format!(
+                    "a table of a {}x{}x{} texture for a {}x{}x{} one",
+                    table.w, table.h, table.c, self.width, self.height, self.channels
+                ),
+            ));
+        }
+        let _ = self.sat.set(table);
+        Ok(self)
     }
 
     /// Whether the levels hold windows of a larger texture ([`Texture::from_windows`]).
@@ -400,7 +419,9 @@ impl Texture {
     /// cannot be allocated).
     pub fn sat_table(&self) -> Result<&SatTable> {
         if self.windowed {
-            return Err(Error::arg("filter", "sat needs the whole of level 0; a window texture cannot sample it"));
+            return self.sat.get().ok_or_else(|| {
+                Error::arg("filter", "sat needs the whole of level 0's table; this window texture has none")
+            });
         }
         let cell = &self.sat;
         if let Some(t) = cell.get() {
