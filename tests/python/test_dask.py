@@ -332,3 +332,36 @@ def test_the_chunked_summed_area_table_is_the_textures(dtype, srgb):
         got = pd.warp_perspective(da.from_array(img, chunks=(7, 5, 3)), m, (24, 30), inverse_map=True,
                                   chunks=(6, 7), filter="sat", border=border, srgb=srgb).compute()
         _same(want, got, f"{dtype} {srgb} {border}")
+
+
+@pytest.mark.usefixtures("cluster")
+def test_the_warp_grid_on_a_local_cluster():
+    """Every filter x every border (a perspective warp), and every dtype case x every warp with
+    aniso and sat, computed in one go on a LocalCluster of two worker processes (the default
+    scheduler while the fixture lives): every task pickles, travels and runs in another process,
+    and the results are the in-memory warp's, bit for bit."""
+    lazy, want, what = [], [], []
+    m, shape = WARPS["perspective"]
+    arr = da.from_array(IMG_RGB8, chunks=(37, 53, -1))
+    for filter in FILTERS_CHUNKED:
+        for border in parvo.warp.BORDERS:
+            kw = dict(filter=filter, border=border, cval=(10, 200, 30), spp=4)
+            # uint8 bilinear: the chunks take the texture path (see the grid above).
+            src = parvo.Texture(IMG_RGB8, True, mipmaps=False) if filter == "bilinear" else IMG_RGB8
+            want.append(parvo.warp_perspective(src, m, shape, inverse_map=True, **kw))
+            lazy.append(pd.warp_perspective(arr, m, shape, inverse_map=True, chunks=(17, 23), **kw))
+            what.append(f"{filter} {border}")
+    for shape_, dtype, srgb in DTYPE_CASES:
+        img = _src(shape_, dtype, seed=len(shape_) + 7)
+        sc = (41, 64) if img.ndim == 2 else (41, 64, -1)
+        for warp, (mw, out_shape) in WARPS.items():
+            for filter in ("aniso", "sat"):
+                kw = dict(filter=filter, border="wrap", srgb=srgb)
+                want.append(parvo.warp_perspective(img, mw, out_shape, inverse_map=True, **kw))
+                lazy.append(pd.warp_perspective(da.from_array(img, chunks=sc), mw, out_shape, inverse_map=True,
+                                                chunks=(19, 29), **kw))
+                what.append(f"{shape_} {dtype} {warp} {filter}")
+    import dask
+    got = dask.compute(*lazy)
+    for w, g, name in zip(want, got, what):
+        _same(w, g, name)

@@ -12,7 +12,7 @@ import parvo
 da = pytest.importorskip("dask.array")
 import parvo.dask as pd  # noqa: E402
 
-from test_dask import FILTERS_CHUNKED, _same, _small_level_chunks, _src  # noqa: E402, F401
+from test_dask import DTYPE_CASES, FILTERS_CHUNKED, _same, _small_level_chunks, _src  # noqa: E402, F401
 
 
 def _grid(rows, cols):
@@ -94,16 +94,6 @@ def test_every_filter_and_border_chunked_remap_equals_in_memory(filter, border):
             tex = parvo.remap(parvo.Texture(IMG, True, mipmaps=False), *MAPS[name], **kw)
             _same(tex, got, f"{filter} {border} {name} (texture path)")
         _same(want, got, f"{filter} {border} {name}")
-
-
-DTYPE_CASES = [
-    ((280, 300), np.uint8, None),  # grey 2-D
-    ((280, 300, 4), np.uint16, None),
-    ((280, 300, 2), np.float32, None),  # grey + alpha: two grey textures
-    ((280, 300, 3), np.float64, None),
-    ((280, 300, 5), np.uint8, None),  # a 4-channel and a 1-channel texture
-    ((280, 300, 3), np.uint8, False),
-]
 
 
 @pytest.mark.parametrize("maps", list(MAPS))
@@ -246,3 +236,33 @@ def test_remap_arguments_are_checked():
         pd.remap(img, mx, my, max_aniso=0)
     with pytest.raises(ValueError, match="cval"):
         pd.remap(img, mx, my, cval=(1, 2))
+
+
+@pytest.mark.usefixtures("cluster")
+def test_the_remap_grid_on_a_local_cluster():
+    """Every filter x every border on the seam map, and every dtype case x every map with aniso and
+    sat (dask maps chunked unlike the output), computed in one go on a LocalCluster of two worker
+    processes: the maps' halos, first passes and sat tables pickle and run elsewhere, bit for bit."""
+    lazy, want, what = [], [], []
+    mx, my = MAPS["seam"]
+    arr = da.from_array(IMG, chunks=(37, 53, -1))
+    for filter in FILTERS_CHUNKED:
+        for border in parvo.warp.BORDERS:
+            kw = dict(filter=filter, border=border, cval=(10, 200, 30), spp=4)
+            want.append(parvo.remap(IMG, mx, my, **kw))
+            lazy.append(pd.remap(arr, mx, my, chunks=(17, 23), **kw))
+            what.append(f"{filter} {border}")
+    for shape, dtype, srgb in DTYPE_CASES:
+        img = _src(shape, dtype, seed=len(shape) + 3)
+        sc = (41, 64) if img.ndim == 2 else (41, 64, -1)
+        for name, (x, y) in MAPS.items():
+            dx, dy = da.from_array(x, chunks=(25, 40)), da.from_array(y, chunks=(25, 40))
+            for filter in ("aniso", "sat"):
+                kw = dict(filter=filter, border="wrap", srgb=srgb)
+                want.append(parvo.remap(img, x, y, **kw))
+                lazy.append(pd.remap(da.from_array(img, chunks=sc), dx, dy, chunks=(19, 29), **kw))
+                what.append(f"{shape} {dtype} {name} {filter}")
+    import dask
+    got = dask.compute(*lazy)
+    for w, g, n in zip(want, got, what):
+        _same(w, g, n)
