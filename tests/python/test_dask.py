@@ -343,14 +343,12 @@ def test_the_warp_grid_on_a_local_cluster():
     lazy, want, what = [], [], []
     m, shape = WARPS["perspective"]
     arr = da.from_array(IMG_RGB8, chunks=(37, 53, -1))
-    for filter in FILTERS_CHUNKED:
-        for border in parvo.warp.BORDERS:
-            kw = dict(filter=filter, border=border, cval=(10, 200, 30), spp=4)
-            # uint8 bilinear: the chunks take the texture path (see the grid above).
-            src = parvo.Texture(IMG_RGB8, True, mipmaps=False) if filter == "bilinear" else IMG_RGB8
-            want.append(parvo.warp_perspective(src, m, shape, inverse_map=True, **kw))
-            lazy.append(pd.warp_perspective(arr, m, shape, inverse_map=True, chunks=(17, 23), **kw))
-            what.append(f"{filter} {border}")
+    for kw in every_filter_and_border():
+        # uint8 bilinear: the chunks take the texture path (see the grid above).
+        src = parvo.Texture(IMG_RGB8, True, mipmaps=False) if kw["filter"] == "bilinear" else IMG_RGB8
+        want.append(parvo.warp_perspective(src, m, shape, inverse_map=True, **kw))
+        lazy.append(pd.warp_perspective(arr, m, shape, inverse_map=True, chunks=(17, 23), **kw))
+        what.append(f"{kw['filter']} {kw['border']}")
     for shape_, dtype, srgb in DTYPE_CASES:
         img = _src(shape_, dtype, seed=len(shape_) + 7)
         sc = (41, 64) if img.ndim == 2 else (41, 64, -1)
@@ -361,7 +359,18 @@ def test_the_warp_grid_on_a_local_cluster():
                 lazy.append(pd.warp_perspective(da.from_array(img, chunks=sc), mw, out_shape, inverse_map=True,
                                                 chunks=(19, 29), **kw))
                 what.append(f"{shape_} {dtype} {warp} {filter}")
+    compute_and_compare(lazy, want, what)
+
+
+def every_filter_and_border():
+    """The keyword arguments of every filter x every border, as the grids use them."""
+    for filter in FILTERS_CHUNKED:
+        for border in parvo.warp.BORDERS:
+            yield dict(filter=filter, border=border, cval=(10, 200, 30), spp=4)
+
+
+def compute_and_compare(lazy, want, what):
+    """Every lazy result in one dask.compute (one graph on the scheduler), each bit for bit."""
     import dask
-    got = dask.compute(*lazy)
-    for w, g, name in zip(want, got, what):
+    for w, g, name in zip(want, dask.compute(*lazy), what):
         _same(w, g, name)

@@ -12,7 +12,8 @@ import parvo
 da = pytest.importorskip("dask.array")
 import parvo.dask as pd  # noqa: E402
 
-from test_dask import DTYPE_CASES, FILTERS_CHUNKED, _same, _small_level_chunks, _src  # noqa: E402, F401
+from test_dask import (DTYPE_CASES, FILTERS_CHUNKED, _same, _small_level_chunks, _src,  # noqa: E402, F401
+                       compute_and_compare, every_filter_and_border)
 
 
 def _grid(rows, cols):
@@ -246,12 +247,10 @@ def test_the_remap_grid_on_a_local_cluster():
     lazy, want, what = [], [], []
     mx, my = MAPS["seam"]
     arr = da.from_array(IMG, chunks=(37, 53, -1))
-    for filter in FILTERS_CHUNKED:
-        for border in parvo.warp.BORDERS:
-            kw = dict(filter=filter, border=border, cval=(10, 200, 30), spp=4)
-            want.append(parvo.remap(IMG, mx, my, **kw))
-            lazy.append(pd.remap(arr, mx, my, chunks=(17, 23), **kw))
-            what.append(f"{filter} {border}")
+    for kw in every_filter_and_border():
+        want.append(parvo.remap(IMG, mx, my, **kw))
+        lazy.append(pd.remap(arr, mx, my, chunks=(17, 23), **kw))
+        what.append(f"{kw['filter']} {kw['border']}")
     for shape, dtype, srgb in DTYPE_CASES:
         img = _src(shape, dtype, seed=len(shape) + 3)
         sc = (41, 64) if img.ndim == 2 else (41, 64, -1)
@@ -262,7 +261,4 @@ def test_the_remap_grid_on_a_local_cluster():
                 want.append(parvo.remap(img, x, y, **kw))
                 lazy.append(pd.remap(da.from_array(img, chunks=sc), dx, dy, chunks=(19, 29), **kw))
                 what.append(f"{shape} {dtype} {name} {filter}")
-    import dask
-    got = dask.compute(*lazy)
-    for w, g, n in zip(want, got, what):
-        _same(w, g, n)
+    compute_and_compare(lazy, want, what)
