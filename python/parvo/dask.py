@@ -47,35 +47,32 @@ AnyArray = npt.NDArray[Any]
 _da: Any = da
 _HighLevelGraph: Any = HighLevelGraph
 _Chunks = Union[None, int, Tuple[int, int]]
-_STORED = {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16", np.dtype(np.float32): "float32"}
+_STORED: Dict[np.dtype[Any], str] = {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16", np.dtype(np.float32): "float32"}
+
+
+def _dask_image(image: Any, srgb: Any) -> Tuple["da.Array", _Source]:
+    """(the dask array, its checks and encoding rules: parvo.warp's for numpy images)."""
+    arg: Any = image
+    if not isinstance(arg, _da.Array):
+        raise TypeError(f"image: expected a dask.array.Array, got {type(image).__name__} "
+                        "(wrap a numpy array with dask.array.from_array)")
+    return arg, _source_of(None, np.dtype(arg.dtype), tuple(int(s) for s in arg.shape), srgb)
 
 
 def _image(arg: Any, srgb: Optional[bool]) -> Tuple["da.Array", bool, bool]:
-    """(the image as a 3-D dask array of a stored dtype, srgb, whether it was 2-D)."""
-    image: Any = arg
-    if not isinstance(image, _da.Array):
-        raise TypeError(f"image: expected a dask.array.Array, got {type(image).__name__} "
-                        "(wrap a numpy array with dask.array.from_array)")
+    """(the image as a 3-D dask array of a stored dtype, srgb, whether it was 2-D): a texture's
+    image, so 1 to 4 channels."""
+    arr, src = _dask_image(arg, srgb)
+    image: Any = arr
+    if not 1 <= src.channels <= 4:
+        raise ValueError(f"image: {src.channels} channels; accepted: 1, 2, 3 or 4")
     if image.dtype == np.float64:
         image = image.astype(np.float32)  # as parvo.Texture does
-    if image.dtype not in _STORED:
-        raise TypeError(f"image: dtype {image.dtype} not accepted; accepted: uint8, uint16, float32, float64")
-    if image.ndim not in (2, 3):
-        raise ValueError(f"image: expected shape (H, W) or (H, W, C), got {image.shape}")
-    grey2d = image.ndim == 2
-    if grey2d:
+    if src.grey2d:
         image = image[:, :, None]
-    c = int(image.shape[2])
-    if not 1 <= c <= 4:
-        raise ValueError(f"image: {c} channels; accepted: 1, 2, 3 or 4")
-    if image.shape[0] == 0 or image.shape[1] == 0:
-        raise ValueError(f"image: zero-size image {image.shape}")
-    if srgb is not None and not isinstance(srgb, (bool, np.bool_)):
-        raise TypeError(f"srgb: expected None, True or False, got {type(srgb).__name__}")
-    use_srgb = (image.dtype == np.uint8 and c in (3, 4)) if srgb is None else bool(srgb)
     if len(image.chunks[2]) > 1:
         image = image.rechunk({2: -1})
-    return image, use_srgb, grey2d
+    return image, src.srgb, src.grey2d
 
 
 def _chunk_side(chunks: _Chunks, image: "da.Array") -> Tuple[int, int]:
@@ -374,10 +371,8 @@ def _reach(plan: _WarpPlan, w: int, h: int, levels: int, rect: Tuple[int, int, i
     return _windows(_footprints(x, y, jac, plan.filter, plan.sampler), plan, w, h, levels)
 
 
-_STORED_DTYPE: Dict[Any, np.dtype[Any]] = {np.dtype(np.uint8): np.dtype(np.uint8),
-                                           np.dtype(np.uint16): np.dtype(np.uint16),
-                                           np.dtype(np.float32): np.dtype(np.float32),
-                                           np.dtype(np.float64): np.dtype(np.float32)}
+# The dtype a texture stores an image's texels in: its own, float64 as float32.
+_STORED_DTYPE: Dict[Any, np.dtype[Any]] = {**{d: d for d in _STORED}, np.dtype(np.float64): np.dtype(np.float32)}
 
 
 def _window_cores(blocks: List[List[List[List[AnyArray]]]], metas: List[List[Any]], src: _Source,
@@ -531,14 +526,6 @@ def _level_keys(pyramids: List[List["da.Array"]], rects: List[Tuple[int, int, in
         blocks.append(gb)
         metas.append(gm)
     return blocks, metas
-
-
-def _dask_image(image: Any, srgb: Any) -> Tuple["da.Array", _Source]:
-    arg: Any = image
-    if not isinstance(arg, _da.Array):
-        raise TypeError(f"image: expected a dask.array.Array, got {type(image).__name__} "
-                        "(wrap a numpy array with dask.array.from_array)")
-    return arg, _source_of(None, np.dtype(arg.dtype), tuple(int(s) for s in arg.shape), srgb)
 
 
 def _output(name: str, layer: Dict[Any, Any], deps: List[Any], rows: Tuple[int, ...], cols: Tuple[int, ...],
