@@ -116,6 +116,50 @@ fn window_textures_check_their_rectangles_and_refuse_sat_without_a_table() {
 }
 
 #[test]
+fn reads_outside_the_windows_stay_inside_the_storage_on_every_backend() {
+    // A caller's error (the windows miss what the filter reads) gives wrong values, never a
+    // read outside the storage: found by the sampler fuzz target, where the scalar kernel
+    // indexed before a window's first texel and panicked.
+    for (name, t) in textures() {
+        let rects: Vec<Rect> = t
+            .levels()
+            .iter()
+            .map(|l| {
+                let (w, h) = (l.width as usize, l.height as usize);
+                if w >= 8 && h >= 8 { Rect { x0: w / 2, y0: h / 2, w: 2, h: 2 } } else { Rect::full(0, 0) }
+            })
+            .collect();
+        let win = window_of(&t, &rects);
+        let c = t.channels() as usize;
+        // The range of the window's stored texels and its zero padding.
+        let (mut lo, mut hi) = (vec![0.0f32; c], vec![0.0f32; c]);
+        for k in 0..win.stored_texels() {
+            for (j, &x) in win.fetch_linear(k)[..c].iter().enumerate() {
+                lo[j] = lo[j].min(x);
+                hi[j] = hi[j].max(x);
+            }
+        }
+        let pts: Vec<[f32; 2]> = (0..40).map(|i| [0.013 * i as f32, 0.9 - 0.021 * i as f32]).collect();
+        let d: Vec<[f32; 2]> = (0..40).map(|i| [0.002 * (i % 9) as f32, 0.001]).collect();
+        let e: Vec<[f32; 2]> = (0..40).map(|i| [0.0, 0.0005 + 0.003 * (i % 5) as f32]).collect();
+        for filter in Filter::ALL.iter().copied().filter(|&f| f != Filter::Sat) {
+            for backend in [Backend::Auto, Backend::Scalar] {
+                let s = Sampler::new(filter, Wrap::ClampToEdge);
+                let mut out = vec![0.0f32; 40 * c];
+                let lod = Lod::Derivatives { duv_dx: &d, duv_dy: &e };
+                win.sample_with(&s, &pts, lod, &mut out, backend).unwrap();
+                let cubic = matches!(filter, Filter::Bicubic | Filter::Mitchell);
+                for (i, &v) in out.iter().enumerate() {
+                    let j = i % c;
+                    assert!(v.is_finite(), "{name} {filter} {backend:?} value {i}: {v}");
+                    assert!(cubic || (v >= lo[j] - 1e-5 && v <= hi[j] + 1e-5), "{name} {filter} {backend:?} value {i}: {v}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn tiny_windows_take_the_whole_textures_backend() {
     // Only the 1 x 1 level held (1 texel of storage, grey): the SIMD kernel still runs
     // where it runs for the whole texture, and the samples agree.

@@ -86,6 +86,10 @@ pub(crate) struct LevelView {
     pub offset: usize,
     pub x0: u32,
     pub y0: u32,
+    /// The last storage index a read may reach: a window texture's last texel (a read
+    /// outside its windows is a caller's error, wrong but inside the storage, as in the
+    /// SIMD kernel), `isize::MAX` for a whole texture, whose reads always lie inside.
+    pub last: isize,
 }
 
 impl LevelView {
@@ -100,13 +104,14 @@ impl LevelView {
             offset: l.offset,
             x0: l.x0,
             y0: l.y0,
+            last: isize::MAX,
         }
     }
 
     /// The storage index of texel (i, j), i, j >= 0.
     #[inline(always)]
     pub(crate) fn index(&self, i: i32, j: i32) -> usize {
-        (self.base + j as isize * self.stride + i as isize) as usize
+        (self.base + j as isize * self.stride + i as isize).clamp(0, self.last) as usize
     }
 }
 
@@ -418,7 +423,8 @@ pub(crate) fn sample<R: Recorder>(
 }
 
 pub(crate) fn level_views(tex: &Texture) -> Vec<LevelView> {
-    tex.levels().iter().map(LevelView::of).collect()
+    let last = if tex.is_window() { tex.stored_texels() as isize - 1 } else { isize::MAX };
+    tex.levels().iter().map(|l| LevelView { last, ..LevelView::of(l) }).collect()
 }
 
 /// Samples per parallel task: large enough to amortise scheduling, small enough to balance.
