@@ -4,6 +4,8 @@ content: small valid files of every format and the hostile shapes the loaders
 must refuse (declared sizes above the data, counts near 2^32, deep nesting,
 reference cycles, entity expansion, paths that climb out). The real assets
 (../shared/assets) are added at fuzz time by fuzz/run.sh, never copied here.
+Inputs a fuzzer found failures with are kept beside them as `found-*` files
+(committed as found; this script leaves them in place).
 
     python3 fuzz/make_seeds.py        (needs Pillow for the images)
 """
@@ -14,7 +16,6 @@ import io
 import json
 import os
 import random
-import shutil
 import struct
 import zlib
 
@@ -123,7 +124,10 @@ def write(target: str, name: str, data: bytes) -> None:
 
 
 def main() -> None:
-    shutil.rmtree(OUT, ignore_errors=True)
+    for target in os.listdir(OUT) if os.path.isdir(OUT) else []:
+        for name in os.listdir(os.path.join(OUT, target)):
+            if not name.startswith("found-"):
+                os.remove(os.path.join(OUT, target, name))
     tex = png(8, 8)
     # image
     for name, data in [("rgba8.png", tex), ("grey.png", png(4, 3, "L")), ("grey16.png", png(3, 2, "I;16")),
