@@ -22,6 +22,7 @@ use parvo_fuzz::pick;
 use parvo_core::pyramid::Rect;
 use parvo_core::{
     Backend, Filter, Lod, LodParams, PyramidFilter, SatTable, SatTerms, Sampler, Texels, Texture, TextureOptions, Wrap,
+    MAX_VALUE,
 };
 
 #[derive(Arbitrary, Debug)]
@@ -46,6 +47,8 @@ struct Case {
     backend: u8,
     lod: u8,
     level: f32,
+    /// Float texels are scaled by 2^(scale % 72): up to and past MAX_VALUE (2^64).
+    scale: i8,
     /// Per level (x0, y0, w, h) of the window texture, each byte modulo what fits (a level
     /// with no entry is whole), and (x0, y0, w, h) of the table's window the same way.
     window: Option<(Vec<[u8; 4]>, [u8; 4])>,
@@ -67,8 +70,26 @@ fuzz_target!(|c: Case| {
     let tex = match c.storage % 3 {
         0 => Texture::from_u8(&(0..n).map(byte).collect::<Vec<_>>(), w, h, ch, opts),
         1 => Texture::from_u16(&(0..n).map(|i| (byte(i) as u16) * 257 ^ (i as u16 & 0x3f)).collect::<Vec<_>>(), w, h, ch, opts),
-        // Finite float texels in [-1, 3): the range check below needs a finite hull.
-        _ => Texture::from_f32(&(0..n).map(|i| (byte(i) as f32 - 64.0) / 64.0).collect::<Vec<_>>(), w, h, ch, opts),
+        // Finite float texels in [-1, 3) x 2^(scale % 72): past MAX_VALUE they are refused.
+        _ => {
+            let k = 2f32.powi(c.scale as i32 % 72);
+            let v: Vec<f32> = (0..n).map(|i| (byte(i) as f32 - 64.0) / 64.0 * k).collect();
+            let colour = parvo_core::colour_channels(ch);
+            let beyond = v.iter().enumerate().any(|(i, &x)| {
+                let lin = if c.srgb && (i as u32 % ch) < colour { parvo_core::srgb::srgb_to_linear(x) } else { x };
+                !(lin.abs() <= MAX_VALUE)
+            });
+            match Texture::from_f32(&v, w, h, ch, opts) {
+                Err(e) if beyond => {
+                    assert!(e.to_string().contains("2^64") || e.to_string().contains("not finite"), "{e}");
+                    return;
+                }
+                r => {
+                    assert!(!beyond, "texels beyond MAX_VALUE were accepted");
+                    r
+                }
+            }
+        }
     }
     .expect("a small texture builds");
 

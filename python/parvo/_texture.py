@@ -169,8 +169,8 @@ def _border(border: Any, channels: int) -> Tuple[float, float, float, float]:
         b = b + [1.0]
     else:
         raise ValueError(f"border: expected 1 or {channels} values (or 3 for RGBA, alpha 1), got {len(b)}")
-    if not all(math.isfinite(x) for x in b):
-        raise ValueError("border: values must be finite")
+    if not all(math.isfinite(x) and abs(x) <= 2.0**64 for x in b):
+        raise ValueError(f"border: values must be finite, with |x| <= 2^64; got {b}")
     return (b[0], b[1], b[2], b[3])
 
 

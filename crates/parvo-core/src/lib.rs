@@ -43,7 +43,7 @@ pub use texture::{
     colour_channels, level_sizes, Level, Limits, PyramidFilter, SampleType, SatTable, SatTerms, Texels, Texture, TextureOptions,
 };
 pub use types::{
-    Backend, Cost, CostProfile, Lod, Sampler, Stats, MAX_ANISO, MAX_EWA_TEXELS_PER_LEVEL, MAX_PROBES, MAX_SPP,
+    Backend, Cost, CostProfile, Lod, Sampler, Stats, MAX_ANISO, MAX_EWA_TEXELS_PER_LEVEL, MAX_PROBES, MAX_SPP, MAX_VALUE,
     PROBE_DENSITY_RANGE,
 };
 pub use wrap::Wrap;

@@ -18,6 +18,10 @@ pub const MAX_ANISO: u32 = 64;
 pub const MAX_SPP: u32 = 4096;
 /// Accepted range of `probe_density` (aniso, aniso-ellipse).
 pub const PROBE_DENSITY_RANGE: (f32, f32) = (1.0, 4.0);
+/// Largest magnitude of a border component or a float texel (linear): 2^64. Every filter's
+/// arithmetic then stays finite in f32 (weights, sums of up to 4096 taps, the 8- and 16-bit
+/// kernels' fixed-point scales), which values near f32::MAX would overflow.
+pub const MAX_VALUE: f32 = 18_446_744_073_709_551_616.0;
 /// Most probes one sample of aniso or aniso-ellipse takes (64 x density 4).
 pub const MAX_PROBES: u32 = 256;
 /// Most texels one level of an ewa sample reads (two levels: twice this).
@@ -84,6 +88,9 @@ impl Sampler {
         }
         if self.border.iter().any(|b| !b.is_finite()) {
             return Err(Error::arg("border", "border colour must be finite"));
+        }
+        if let Some(b) = self.border.iter().find(|b| b.abs() > MAX_VALUE) {
+            return Err(Error::arg("border", format!("component {b:e} is beyond +-2^64; accepted |border| <= 2^64")));
         }
         if !(1..=MAX_ANISO).contains(&self.max_aniso) {
             return Err(Error::arg("max_aniso", format!("{}; accepted 1..={MAX_ANISO}", self.max_aniso)));

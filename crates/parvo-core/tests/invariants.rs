@@ -376,3 +376,47 @@ fn fused_pyramid_equals_level_by_level() {
         }
     }
 }
+
+#[test]
+fn values_up_to_max_value_stay_finite_and_larger_ones_are_refused() {
+    // Found by the sampler fuzz target: a border of -3.2e38 made the SIMD bilinear kernels of
+    // 8-bit textures return NaN (their fixed-point scale overflowed), and float texels near
+    // f32::MAX overflowed the pyramid's sums. Values are bounded by MAX_VALUE (2^64); at the
+    // bound, every filter on every backend returns finite values.
+    use parvo_core::{Backend, Filter, Lod, Sampler, Texture, TextureOptions, Wrap, MAX_VALUE};
+    let m = MAX_VALUE;
+    let n = 14 * 10;
+    let wide: Vec<f32> = (0..n).map(|i| if i % 3 == 0 { -m } else { m }).collect();
+    let textures = [
+        ("u8 srgb", Texture::from_u8(&vec![0u8; n], 14, 10, 1, TextureOptions { srgb: true, ..Default::default() }).unwrap()),
+        ("u16", Texture::from_u16(&vec![65535u16; n], 14, 10, 1, TextureOptions::default()).unwrap()),
+        ("f32 +-2^64", Texture::from_f32(&wide, 14, 10, 1, TextureOptions::default()).unwrap()),
+    ];
+    let uv: Vec<[f32; 2]> = (0..64).map(|i| [-0.2 + 0.023 * i as f32, 0.04 - 0.003 * (i % 7) as f32]).collect();
+    let dx: Vec<[f32; 2]> = (0..64).map(|i| [0.01 + 0.02 * (i % 5) as f32, 0.0]).collect();
+    let dy: Vec<[f32; 2]> = (0..64).map(|i| [0.0, 0.005 * (i % 4) as f32]).collect();
+    for (name, t) in &textures {
+        for f in Filter::ALL {
+            for wrap in [Wrap::ClampToBorder, Wrap::Repeat] {
+                let mut s = Sampler::new(f, wrap);
+                s.border = [-m, m, -m, m];
+                for b in [Backend::Scalar, Backend::Auto] {
+                    let mut out = vec![0.0f32; 64];
+                    t.sample_with(&s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, &mut out, b).unwrap();
+                    assert!(out.iter().all(|x| x.is_finite()), "{name} {f} {wrap} {b:?}: {out:?}");
+                }
+            }
+        }
+    }
+    let over = f32::from_bits(m.to_bits() + 1);
+    let mut s = Sampler::new(Filter::Bilinear, Wrap::ClampToBorder);
+    s.border = [0.0, -over, 0.0, 0.0];
+    let e = textures[0].1.sample(&s, &uv, Lod::Base, &mut vec![0.0f32; 64]).unwrap_err();
+    assert!(e.to_string().contains("border") && e.to_string().contains("2^64"), "{e}");
+    for srgb in [false, true] {
+        // 1e30 is finite but beyond the range; as an sRGB code 1e9 decodes (x^2.4) beyond it.
+        let big = if srgb { 1e9f32 } else { 1e30 };
+        let e = Texture::from_f32(&[0.5, big, 0.5, 0.5], 2, 2, 1, TextureOptions { srgb, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().contains("flat index 1") && e.to_string().contains("2^64"), "{e}");
+    }
+}

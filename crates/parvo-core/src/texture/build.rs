@@ -9,6 +9,7 @@ use super::{colour_channels, level_sizes, pool, stored_channels, Level, SampleTy
 use crate::codec::{self as srgb, unorm16, unorm8};
 use crate::error::Result;
 use rayon::prelude::*;
+use crate::types::MAX_VALUE;
 
 pub(super) fn build<S: mip::LinearSource>(
     width: u32,
@@ -377,12 +378,14 @@ pub(crate) fn advise_huge_pages<T>(v: &mut [T]) {
     let _ = v;
 }
 
-/// Index of the first NaN or infinite value. In parallel blocks, each an
-/// OR of exponent tests that vectorises (rayon's per-item `position` is
-/// far slower on images of tens of millions of values).
-pub(super) fn first_non_finite(data: &[f32]) -> Option<usize> {
+/// Index of the first value that is NaN, infinite or beyond +-[`MAX_VALUE`] (2^64, whose
+/// bits are 0x5f80_0000: every larger magnitude, infinity and NaN compare above them). In
+/// parallel blocks, each an OR of tests that vectorises (rayon's per-item `position` is far
+/// slower on images of tens of millions of values).
+pub(super) fn first_out_of_range(data: &[f32]) -> Option<usize> {
     const BLOCK: usize = 1 << 16;
-    let bad = |x: &f32| x.to_bits() & 0x7f80_0000 == 0x7f80_0000;
+    const _: () = assert!(MAX_VALUE.to_bits() == 0x5f80_0000);
+    let bad = |x: &f32| x.to_bits() & 0x7fff_ffff > 0x5f80_0000;
     let k = data.par_chunks(BLOCK).position_first(|b| b.iter().fold(false, |a, x| a | bad(x)))?;
     data[k * BLOCK..].iter().position(bad).map(|i| k * BLOCK + i)
 }
@@ -414,18 +417,19 @@ mod tests {
     use crate::texture::Limits;
 
     #[test]
-    fn first_non_finite_finds_the_first_in_any_block() {
+    fn first_out_of_range_finds_the_first_in_any_block() {
         let mut v = vec![0.5f32; 3 << 16];
-        assert_eq!(first_non_finite(&v), None);
-        for (at, x) in [(0usize, f32::NAN), (70_000, f32::INFINITY), ((3 << 16) - 1, f32::NEG_INFINITY)] {
+        assert_eq!(first_out_of_range(&v), None);
+        let over = f32::from_bits(MAX_VALUE.to_bits() + 1); // the next float above 2^64
+        for (at, x) in [(0usize, f32::NAN), (70_000, f32::INFINITY), ((3 << 16) - 1, f32::NEG_INFINITY), (9, -over)] {
             v[at] = x;
-            assert_eq!(first_non_finite(&v), Some(at));
-            v[at] = f32::MAX; // the largest finite value is finite
+            assert_eq!(first_out_of_range(&v), Some(at));
+            v[at] = -MAX_VALUE; // +-2^64 itself is accepted
         }
-        assert_eq!(first_non_finite(&v), None);
+        assert_eq!(first_out_of_range(&v), None);
         v[150_000] = f32::NAN;
-        v[5] = f32::INFINITY;
-        assert_eq!(first_non_finite(&v), Some(5));
+        v[5] = f32::MAX;
+        assert_eq!(first_out_of_range(&v), Some(5));
     }
 
     #[test]

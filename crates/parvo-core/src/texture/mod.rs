@@ -14,7 +14,7 @@ pub use sat_table::{SatTable, SatTerms};
 
 use crate::codec::{self as srgb, linear8_lut};
 use crate::error::{Error, Result};
-use build::{first_non_finite, IntSource, Level0};
+use build::{first_out_of_range, IntSource, Level0};
 
 /// How texels are kept in memory. RGB is padded to RGBA so that an 8-bit texel
 /// is one 32-bit word (one gather per texel in SIMD code).
@@ -140,6 +140,15 @@ pub fn level_sizes(width: u32, height: u32) -> Vec<(u32, u32)> {
     v
 }
 
+/// The error of a float texel that is not finite or beyond +-2^64 (see `from_f32`).
+fn texel_error(x: f32, i: usize) -> Error {
+    if x.is_finite() {
+        Error::arg("array", format!("texel value {x:e} at flat index {i} is beyond +-2^64 (linear); accepted |value| <= 2^64"))
+    } else {
+        Error::arg("array", format!("texel value {x} at flat index {i} is not finite"))
+    }
+}
+
 pub(crate) fn check_shape(width: u32, height: u32, channels: u32, len: usize, limits: &Limits) -> Result<()> {
     if width == 0 || height == 0 {
         return Err(Error::arg("array", format!("image has a zero size ({width}x{height}); need at least 1x1")));
@@ -195,11 +204,12 @@ impl Texture {
     }
 
     /// From float values. NaN and infinite texels are rejected: they would
-    /// spread through every filter and every mip level.
+    /// spread through every filter and every mip level; so are linear values
+    /// beyond +-[`MAX_VALUE`](crate::MAX_VALUE), where a filter's sums could overflow.
     pub fn from_f32(data: &[f32], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
         check_shape(width, height, channels, data.len(), &opts.limits)?;
-        if let Some(i) = first_non_finite(data) {
-            return Err(Error::arg("array", format!("texel value {} at flat index {i} is not finite", data[i])));
+        if let Some(i) = first_out_of_range(data) {
+            return Err(texel_error(data[i], i));
         }
         let colour = colour_channels(channels) as usize;
         let c = channels as usize;
@@ -212,6 +222,12 @@ impl Texture {
         } else {
             data
         };
+        if opts.srgb {
+            // Large sRGB codes decode (x^2.4) to linear values beyond the range.
+            if let Some(i) = first_out_of_range(lin) {
+                return Err(texel_error(data[i], i));
+            }
+        }
         let src = (lin, c);
         build::build(width, height, channels, SampleType::F32, Level0::Linear(lin), &src, opts)
     }
@@ -277,8 +293,8 @@ impl Texture {
             Texels::F32(d) => d.resize(d.len() + pad, 0.0),
         }
         if let Texels::F32(d) = &texels {
-            if let Some(i) = first_non_finite(d) {
-                return Err(Error::arg("texels", format!("value {} at flat index {i} is not finite", d[i])));
+            if let Some(i) = first_out_of_range(d) {
+                return Err(Error::arg("texels", format!("value {:e} at flat index {i} is not finite or beyond +-2^64", d[i])));
             }
         }
         Ok(Texture {
