@@ -181,7 +181,8 @@ class Texture:
     ----------
     array : ndarray
         H x W (grey) or H x W x C with C in 1..4; dtype uint8, uint16 or
-        float32 (float64 is converted to float32). Row 0 is the top of the
+        float32 (float64 is converted to float32; float values finite and, as
+        linear values, at most 2^64 in magnitude). Row 0 is the top of the
         image; texel (i, j) has its centre at ((i + 0.5) / W, (j + 0.5) / H).
     srgb : bool, optional
         The colour channels hold sRGB-encoded values. They are decoded to
@@ -337,7 +338,8 @@ class Texture:
             One of ``parvo.WRAPS`` or a (u-axis, v-axis) pair.
         border : float or sequence, optional
             Linear border colour for ``clamp-to-border`` (default transparent black);
-            one value for every channel, or one per channel (3 for RGBA: alpha 1).
+            one value for every channel, or one per channel (3 for RGBA: alpha 1);
+            finite, at most 2^64 in magnitude (docs/limits.md).
         lod_bias : float
             Added to lambda (also with ``level``, as GL's sampler bias).
         min_lod, max_lod : float, optional

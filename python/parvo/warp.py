@@ -265,6 +265,8 @@ def _cval(cval: Any, src: _Source) -> npt.NDArray[np.float64]:
     if src.srgb:
         k = src.colour
         lin[:k] = _parvo.srgb_decode(lin[:k].astype(np.float32))
+    if not np.all(np.abs(lin) <= 2.0**64):
+        raise ValueError(f"cval: {cval!r} is beyond the border colour's range, |linear value| <= 2^64")
     return lin
 
 

@@ -159,10 +159,23 @@ def test_explicit_level_equals_sampling_that_level(rng):
     (np.zeros((4, 4), np.int32), TypeError, "uint8, uint16, float32"),
     (np.zeros((4, 4), bool), TypeError, "dtype"),
     (np.array([[np.nan]], np.float32), ValueError, "not finite"),
+    (np.array([[0.5, 1e30]], np.float32), ValueError, "flat index 1 is beyond"),
 ])
 def test_bad_arrays(arr, exc, words):
     with pytest.raises(exc, match=words):
         parvo.Texture(arr)
+
+
+def test_border_and_texel_magnitudes_are_bounded():
+    # docs/limits.md: |border| and |linear texel| <= 2^64 (parvo_core::MAX_VALUE).
+    t = parvo.Texture(np.zeros((8, 8), np.float32))
+    uv = np.array([[-0.5, 0.5]])
+    out = t.sample(uv, filter="bilinear", wrap="clamp-to-border", border=-(2.0**64))
+    assert np.all(out == -(2.0**64))
+    with pytest.raises(ValueError, match=r"border: .*2\^64"):
+        t.sample(uv, filter="bilinear", wrap="clamp-to-border", border=1e30)
+    with pytest.raises(ValueError, match="beyond"):
+        parvo.Texture(np.full((2, 2, 3), 1e9, np.float32), srgb=True)  # decodes (x^2.4) beyond 2^64
 
 
 def test_size_limit():

@@ -603,6 +603,9 @@ def test_bad_names_cval_and_out():
         parvo.remap(img, m, m, cval=(1, 2))
     with pytest.raises(ValueError, match="cval: values must be finite"):
         parvo.remap(img, m, m, cval=np.nan)
+    with pytest.raises(ValueError, match=r"cval: .* 2\^64"):
+        parvo.remap(np.zeros((4, 4), np.float32), m, m, cval=1e30)
+    assert np.all(parvo.remap(np.zeros((4, 4), np.float32), m - 9, m, cval=2.0**64, border="clamp-to-border") == 2.0**64)
     with pytest.raises(TypeError, match="cval"):
         parvo.remap(img, m, m, cval="red")
     with pytest.raises(TypeError, match="out: dtype uint16"):

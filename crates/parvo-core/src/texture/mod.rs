@@ -293,7 +293,11 @@ impl Texture {
             Texels::F32(d) => d.resize(d.len() + pad, 0.0),
         }
         if let Texels::F32(d) = &texels {
-            if let Some(i) = first_out_of_range(d) {
+            // Level 0 holds the caller's values: from_f32's range. The coarser levels are
+            // filtered from it, and a filter's ringing may pass the bound a little.
+            let n0 = rects[0].w * rects[0].h * stored as usize;
+            let bad = first_out_of_range(&d[..n0]).or_else(|| d[n0..].iter().position(|x| !x.is_finite()).map(|i| n0 + i));
+            if let Some(i) = bad {
                 return Err(Error::arg("texels", format!("value {:e} at flat index {i} is not finite or beyond +-2^64", d[i])));
             }
         }
