@@ -70,14 +70,15 @@ fuzz_target!(|c: Case| {
     let tex = match c.storage % 3 {
         0 => Texture::from_u8(&(0..n).map(byte).collect::<Vec<_>>(), w, h, ch, opts),
         1 => Texture::from_u16(&(0..n).map(|i| (byte(i) as u16) * 257 ^ (i as u16 & 0x3f)).collect::<Vec<_>>(), w, h, ch, opts),
-        // Finite float texels in [-1, 3) x 2^(scale % 72): past MAX_VALUE they are refused.
+        // Finite float texels in [-1, 3) x 2^(scale % 72): past MAX_VALUE (as given, or
+        // decoded from sRGB) they are refused.
         _ => {
             let k = 2f32.powi(c.scale as i32 % 72);
             let v: Vec<f32> = (0..n).map(|i| (byte(i) as f32 - 64.0) / 64.0 * k).collect();
             let colour = parvo_core::colour_channels(ch);
             let beyond = v.iter().enumerate().any(|(i, &x)| {
                 let lin = if c.srgb && (i as u32 % ch) < colour { parvo_core::srgb::srgb_to_linear(x) } else { x };
-                !(lin.abs() <= MAX_VALUE)
+                !(x.abs() <= MAX_VALUE && lin.abs() <= MAX_VALUE)
             });
             match Texture::from_f32(&v, w, h, ch, opts) {
                 Err(e) if beyond => {

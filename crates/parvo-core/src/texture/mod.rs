@@ -204,8 +204,9 @@ impl Texture {
     }
 
     /// From float values. NaN and infinite texels are rejected: they would
-    /// spread through every filter and every mip level; so are linear values
-    /// beyond +-[`MAX_VALUE`](crate::MAX_VALUE), where a filter's sums could overflow.
+    /// spread through every filter and every mip level; so are values beyond
+    /// +-[`MAX_VALUE`](crate::MAX_VALUE), as given or decoded from sRGB, where a
+    /// filter's sums could overflow.
     pub fn from_f32(data: &[f32], width: u32, height: u32, channels: u32, opts: TextureOptions) -> Result<Texture> {
         check_shape(width, height, channels, data.len(), &opts.limits)?;
         if let Some(i) = first_out_of_range(data) {
