@@ -157,6 +157,23 @@ fn reads_outside_the_windows_stay_inside_the_storage_on_every_backend() {
             }
         }
     }
+    // An empty window holds only its zero padding, so every read gives 0. The SIMD kernels'
+    // grey bilinear read two texels in one word at an unclamped index, before the storage
+    // (the sampler fuzz target's case: 16-bit grey, 14 x 2, level 0's window empty at x 9).
+    let v: Vec<u16> = (0..28u16).collect();
+    let o = TextureOptions { mipmaps: false, ..Default::default() };
+    let grey16 = Texture::from_u16(&v, 14, 2, 1, o).unwrap();
+    let grey8 = Texture::from_u8(&noise(28, 4), 14, 2, 1, o).unwrap();
+    for (name, t) in [("grey16", grey16), ("grey8", grey8)] {
+        let win = window_of(&t, &[Rect { x0: 9, y0: 0, w: 3, h: 0 }]);
+        let pts: Vec<[f32; 2]> = (0..48).map(|i| [3162.2273 - 0.37 * i as f32, 0.013 * i as f32]).collect();
+        for backend in Backend::ALL {
+            let mut out = vec![1.0f32; 48];
+            if win.sample_with(&Sampler::new(Filter::Bilinear, Wrap::Repeat), &pts, Lod::Base, &mut out, backend).is_ok() {
+                assert!(out.iter().all(|&x| x == 0.0), "{name} {backend:?}: {out:?}");
+            }
+        }
+    }
 }
 
 #[test]

@@ -585,8 +585,15 @@ unsafe fn grey_pair<L: Lanes, S: Spec>(
     active: L::M,
     side: L::M,
 ) -> ([L::F; 4], [L::F; 4]) {
-    let m = L::andnot(L::and(active, side), L::lti(j, L::splati(0)));
     let at = L::addi(row, i0);
+    // A window texture: the word only where both texels are in its storage (a read outside
+    // the windows is then each texel's own clamped fetch, as in `texel`, never past the data).
+    let side = if k.windowed {
+        L::and(side, L::andnot(L::lti(at, k.last_texel), L::lti(at, L::splati(0))))
+    } else {
+        side
+    };
+    let m = L::andnot(L::and(active, side), L::lti(j, L::splati(0)));
     let z = L::splat(0.0);
     let (mut a, mut b) = if S::F == GREY8 {
         // Bytes 0 and 1 of the word: decode's first two channels.
