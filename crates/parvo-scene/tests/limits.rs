@@ -13,6 +13,15 @@ use std::path::{Path, PathBuf};
 mod counting_alloc;
 use counting_alloc::peak;
 
+/// Held for the whole of every test here: the counters are global, so a test that builds
+/// its files while another measures would be counted in that measurement (`peak` takes the
+/// allocator's own lock only around the call it measures).
+static WHOLE_TEST: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    WHOLE_TEST.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The kind of error `load_scene` gives `path` under `o`, and the most heap
 /// it held above what was in use before the call.
 fn refused(path: &Path, o: &SceneOptions) -> (SceneErrorKind, String, usize) {
@@ -62,6 +71,7 @@ const TRI_OBJ: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n";
 
 #[test]
 fn max_file_bytes_is_checked_before_the_file_is_read() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let p = write(d.path(), "big.obj", TRI_OBJ.repeat(200_000)); // ~9 MB
     let o = SceneOptions { max_file_bytes: 1 << 20, ..Default::default() };
@@ -73,6 +83,7 @@ fn max_file_bytes_is_checked_before_the_file_is_read() {
 
 #[test]
 fn max_total_bytes_counts_every_file_of_a_scene() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     write(d.path(), "a.mtl", "newmtl a\nKd 1 1 1\n".repeat(30_000)); // ~540 KB
     let p = write(d.path(), "s.obj", format!("mtllib a.mtl\n{}f 1 2 3\n", TRI_OBJ.repeat(9000)));
@@ -85,6 +96,7 @@ fn max_total_bytes_counts_every_file_of_a_scene() {
 
 #[test]
 fn declared_counts_are_checked_before_allocation() {
+    let _one = one_at_a_time();
     // A glTF whose accessors declare 2^32 - 1 elements over a 36-byte buffer.
     let d = tempfile::tempdir().unwrap();
     write(d.path(), "b.bin", [0u8; 36]);
@@ -106,6 +118,7 @@ fn declared_counts_are_checked_before_allocation() {
 
 #[test]
 fn max_triangles_and_max_vertices_stop_the_reader_early() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let p = write(d.path(), "s.obj", format!("{TRI_OBJ}{}", "f 1 2 3\n".repeat(100_000)));
     let o = SceneOptions { max_triangles: 1000, ..Default::default() };
@@ -122,6 +135,7 @@ fn max_triangles_and_max_vertices_stop_the_reader_early() {
 
 #[test]
 fn max_textures_and_max_total_texels_are_checked_from_the_headers() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     // Four 8192 x 8192 textures declared: 2^28 texels, 768 MiB of RGB if decoded.
     let mut mtl = String::new();
@@ -152,6 +166,7 @@ fn max_textures_and_max_total_texels_are_checked_from_the_headers() {
 
 #[test]
 fn max_nodes_stops_exponential_instancing() {
+    let _one = one_at_a_time();
     // Each level uses the previous one twice: 2^40 shapes if expanded.
     let d = tempfile::tempdir().unwrap();
     let mut x = String::from(r#"<X3D><Scene><Transform DEF="l0"><Shape><IndexedTriangleSet index="0 1 2"><Coordinate point="0 0 0 1 0 0 0 1 0"/></IndexedTriangleSet></Shape></Transform>"#);
@@ -169,6 +184,7 @@ fn max_nodes_stops_exponential_instancing() {
 
 #[test]
 fn max_depth_refuses_deep_nesting_on_a_small_stack() {
+    let _one = one_at_a_time();
     let d = tempfile::tempdir().unwrap();
     let x3d = format!("<X3D><Scene>{}{}</Scene></X3D>", "<Group>".repeat(5000), "</Group>".repeat(5000));
     let nodes: Vec<String> = (0..5000).map(|i| format!(r#"{{"children":[{}]}}"#, i + 1)).chain(["{}".into()]).collect();
