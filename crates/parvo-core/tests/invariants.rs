@@ -420,3 +420,48 @@ fn values_up_to_max_value_stay_finite_and_larger_ones_are_refused() {
         assert!(e.to_string().contains("flat index 1") && e.to_string().contains("2^64"), "{e}");
     }
 }
+
+#[test]
+fn finite_uv_and_derivatives_near_f32_max_give_finite_values_in_range() {
+    // Found by the sampler fuzz target: supersample at uv = 3.4e38 with derivatives of 3.4e38
+    // placed its subsamples past f32::MAX (inf, then NaN after the wrap). Finite input near the
+    // ends of f32 must still give a convex combination of the texels (finite for the cubics).
+    use parvo_core::{Backend, Filter, Lod, Sampler, Texture, TextureOptions, Wrap};
+    let (w, h) = (14, 3);
+    let v: Vec<f32> = (0..w * h).map(|i| 0.25 + 0.5 * ((i * 7) % 11) as f32 / 10.0).collect();
+    let t = Texture::from_f32(&v, w as u32, h as u32, 1, TextureOptions::default()).unwrap();
+    let big = [f32::MAX, -f32::MAX, 3.3961514e38, -1e38, 1e30, 0.3, 0.0];
+    let mut uv = Vec::new();
+    let mut dx = Vec::new();
+    let mut dy = Vec::new();
+    for &a in &big {
+        for &b in &big {
+            for (&c, &d) in big.iter().zip(big.iter().rev()) {
+                uv.push([a, b]);
+                dx.push([c, d]);
+                dy.push([d, a]);
+            }
+        }
+    }
+    for f in Filter::ALL {
+        let cubic = matches!(f, Filter::Bicubic | Filter::Mitchell);
+        for wrap in Wrap::ALL {
+            let mut s = Sampler::new(f, wrap);
+            s.border = [0.5; 4];
+            for spp in [1, 16, 2653] {
+                s.spp = spp;
+                for b in Backend::ALL {
+                    let mut out = vec![0.0f32; uv.len()];
+                    t.sample_with(&s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, &mut out, b).unwrap();
+                    for (i, &x) in out.iter().enumerate() {
+                        let ok = if cubic { x.is_finite() } else { (0.25 - 1e-5..=0.75 + 1e-5).contains(&x) };
+                        assert!(ok, "{f} {wrap} spp {spp} {b:?}: {x} at uv {:?} dx {:?} dy {:?}", uv[i], dx[i], dy[i]);
+                    }
+                }
+                if f != Filter::Supersample {
+                    break;
+                }
+            }
+        }
+    }
+}

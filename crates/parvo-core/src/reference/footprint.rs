@@ -555,7 +555,10 @@ impl Strata {
         let t = ((kk / nx) as f64 + r2) / ny as f64 - 0.5;
         let u = self.uv[0] as f64 + s * self.da[0] + t * self.db[0];
         let v = self.uv[1] as f64 + s * self.da[1] + t * self.db[1];
-        [u as f32, v as f32]
+        // A footprint reaching past f32's range stays finite (inf would wrap to NaN): at that
+        // magnitude every f32 is a whole number of texture widths, as the clamped end is.
+        let m = f32::MAX as f64;
+        [u.clamp(-m, m) as f32, v.clamp(-m, m) as f32]
     }
 }
 
