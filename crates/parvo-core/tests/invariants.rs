@@ -424,9 +424,11 @@ fn values_up_to_max_value_stay_finite_and_larger_ones_are_refused() {
 #[test]
 fn finite_uv_and_derivatives_near_f32_max_give_finite_values_in_range() {
     // Found by the sampler fuzz target: supersample at uv = 3.4e38 with derivatives of 3.4e38
-    // placed its subsamples past f32::MAX (inf, then NaN after the wrap). Finite input near the
-    // ends of f32 must still give a convex combination of the texels (finite for the cubics).
-    use parvo_core::{Backend, Filter, Lod, Sampler, Texture, TextureOptions, Wrap};
+    // placed its subsamples past f32::MAX (inf, then NaN after the wrap), and an LOD bias of
+    // 1.3e11 scaled its footprint by 2^(1.3e11) = inf (0 x inf = NaN). Finite input near the
+    // ends of f32, with any bias and clamps, must still give a convex combination of the texels
+    // (finite for the cubics).
+    use parvo_core::{Backend, Filter, Lod, LodParams, Sampler, Texture, TextureOptions, Wrap};
     let (w, h) = (14, 3);
     let v: Vec<f32> = (0..w * h).map(|i| 0.25 + 0.5 * ((i * 7) % 11) as f32 / 10.0).collect();
     let t = Texture::from_f32(&v, w as u32, h as u32, 1, TextureOptions::default()).unwrap();
@@ -450,12 +452,24 @@ fn finite_uv_and_derivatives_near_f32_max_give_finite_values_in_range() {
             s.border = [0.5; 4];
             for spp in [1, 16, 2653] {
                 s.spp = spp;
-                for b in Backend::ALL {
-                    let mut out = vec![0.0f32; uv.len()];
-                    t.sample_with(&s, &uv, Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, &mut out, b).unwrap();
-                    for (i, &x) in out.iter().enumerate() {
-                        let ok = if cubic { x.is_finite() } else { (0.25 - 1e-5..=0.75 + 1e-5).contains(&x) };
-                        assert!(ok, "{f} {wrap} spp {spp} {b:?}: {x} at uv {:?} dx {:?} dy {:?}", uv[i], dx[i], dy[i]);
+                for (bias, min_lod, max_lod) in [(0.0, -1000.0, 1000.0), (1.3e11, 0.0, 4.9e19), (-1.3e11, -4.9e19, 0.0)] {
+                    s.lod = LodParams { lod_bias: bias, min_lod, max_lod };
+                    let lods = [Lod::Derivatives { duv_dx: &dx, duv_dy: &dy }, Lod::Base, Lod::Level(0.0), Lod::Level(1e-30)];
+                    for (l, lod) in lods.into_iter().enumerate() {
+                        for b in Backend::ALL {
+                            let mut out = vec![0.0f32; uv.len()];
+                            t.sample_with(&s, &uv, lod, &mut out, b).unwrap();
+                            for (i, &x) in out.iter().enumerate() {
+                                let ok = if cubic { x.is_finite() } else { (0.25 - 1e-5..=0.75 + 1e-5).contains(&x) };
+                                assert!(
+                                    ok,
+                                    "{f} {wrap} spp {spp} bias {bias} lod #{l} {b:?}: {x} at uv {:?} dx {:?} dy {:?}",
+                                    uv[i],
+                                    dx[i],
+                                    dy[i]
+                                );
+                            }
+                        }
                     }
                 }
                 if f != Filter::Supersample {

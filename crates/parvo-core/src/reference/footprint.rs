@@ -250,14 +250,18 @@ impl<F: Fetch> Kernel<'_, F> {
             Jac::Finite { a, b } => (a, b),
         };
         let l2 = self.s.lod.apply(lam);
+        // The scale 2^(l2 - lam) bounded to 2^+-256: past it the footprint is far wider (or
+        // smaller) than the texture either way, and a x s stays finite in f64 for any f32
+        // Jacobian (a bias of 1e11 would give inf, and 0 x inf NaN).
+        let scale = |e: f32| (e as f64).clamp(-256.0, 256.0).exp2();
         if lam.is_finite() && l2.is_finite() {
             if l2 != lam {
-                let s = ((l2 - lam) as f64).exp2();
+                let s = scale(l2 - lam);
                 return ([a[0] * s, a[1] * s], [b[0] * s, b[1] * s]);
             }
             (a, b)
         } else if lam == f32::NEG_INFINITY && l2.is_finite() {
-            let s = (l2 as f64).exp2();
+            let s = scale(l2);
             ([s, 0.0], [0.0, s])
         } else {
             (a, b)
