@@ -80,8 +80,8 @@ unsafe fn step<L: Lanes, S: Spec>(at: At, k: &K<L>, amax: u32, dens: f32, cnt: &
         (nf, base, maju, majv, L::mask(false))
     };
     let (d, frac, two) = kernel::choose(k, kernel::apply_lod(k, base));
-    let la = level(k, d);
-    let lb = level(k, L::mini(L::addi(d, L::splati(1)), L::splati(k.q)));
+    let la = level::<L, S>(k, d);
+    let lb = level::<L, S>(k, L::mini(L::addi(d, L::splati(1)), L::splati(k.q)));
     let two = L::and(two, fin);
     let inv = L::div(one, L::sel(dense, L::add(mf, one), mf));
     let w = L::div(one, mf);

@@ -35,7 +35,8 @@ pub(crate) const fn is_grey(f: u8) -> bool {
 /// A kernel instance: texel format `F`, decode `D`, alpha computed `A`
 /// (else 3 channels, or grey's 1), bilinear (else nearest) `BIL`, `RP`
 /// (repeat on both axes of a power-of-two texture, wrapped by mask) and
-/// `ANISO` (the aniso filter, else the GL filters).
+/// `ANISO` (the aniso filter, else the GL filters) and, for aniso only, `WIN`
+/// (a window texture: see [`windowed`]).
 pub(crate) trait Spec {
     const F: u8;
     const D: u8;
@@ -43,10 +44,19 @@ pub(crate) trait Spec {
     const BIL: bool;
     const RP: bool;
     const ANISO: bool;
+    const WIN: bool;
 }
-pub(crate) struct Sp<const F: u8, const D: u8, const A: bool, const BIL: bool, const RP: bool, const AN: bool>;
-impl<const F_: u8, const D_: u8, const A_: bool, const B_: bool, const R_: bool, const AN: bool> Spec
-    for Sp<F_, D_, A_, B_, R_, AN>
+pub(crate) struct Sp<
+    const F: u8,
+    const D: u8,
+    const A: bool,
+    const BIL: bool,
+    const RP: bool,
+    const AN: bool,
+    const WIN: bool = false,
+>;
+impl<const F_: u8, const D_: u8, const A_: bool, const B_: bool, const R_: bool, const AN: bool, const W_: bool> Spec
+    for Sp<F_, D_, A_, B_, R_, AN, W_>
 {
     const F: u8 = F_;
     const D: u8 = D_;
@@ -54,6 +64,20 @@ impl<const F_: u8, const D_: u8, const A_: bool, const B_: bool, const R_: bool,
     const BIL: bool = B_;
     const RP: bool = R_;
     const ANISO: bool = AN;
+    const WIN: bool = W_;
+}
+
+/// Whether the texture is a window texture, whose reads are clamped to its storage and whose
+/// rows have their own stride. The aniso instances fix it at compile time (one instance
+/// each way: with the window arithmetic in, its probe loop ran measurably slower on whole
+/// textures, see bench/results/ab_windowed.md); the GL filters read the runtime flag.
+#[inline(always)]
+pub(crate) fn windowed<L: Lanes, S: Spec>(k: &K<L>) -> bool {
+    if S::ANISO {
+        S::WIN
+    } else {
+        k.windowed
+    }
 }
 
 /// Channels computed: alpha only where the output has it (grey: the first).
@@ -131,6 +155,7 @@ pub(crate) unsafe fn run<L: Lanes>(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_
     // Repeat on both axes of a power-of-two texture (the common case) gets
     // its own instance, with wrapping by mask and no wrap-mode dispatch.
     let rp = p.wrap_u == Wrap::Repeat && p.wrap_v == Wrap::Repeat && pow2(p);
+    let win = p.strides.is_some();
     let f = match (p.scalar, p.channels == 1) {
         (Scalar::U8, true) => GREY8,
         (Scalar::U8, false) => RGBA8,
@@ -147,6 +172,9 @@ pub(crate) unsafe fn run<L: Lanes>(p: &Plan<'_>, uv: &[[f32; 2]], lod: LodSrc<'_
     macro_rules! go {
         ($f:ident, $d:ident, $a:literal) => {
             match (p.aniso.is_some(), p.bilinear, rp) {
+                // A window texture's aniso: one instance, the wrap by mode (a power-of-two
+                // repeat wraps the same way, by the generic rule).
+                (true, _, _) if win => L::chunk::<Sp<$f, $d, $a, true, false, true, true>>(p, uv, lod, out),
                 (true, _, false) => L::chunk::<Sp<$f, $d, $a, true, false, true>>(p, uv, lod, out),
                 (true, _, true) => L::chunk::<Sp<$f, $d, $a, true, true, true>>(p, uv, lod, out),
                 (_, false, false) => L::chunk::<Sp<$f, $d, $a, false, false, false>>(p, uv, lod, out),
@@ -210,8 +238,8 @@ pub(crate) unsafe fn chunk<L: Lanes, S: Spec>(
         _ => (0, 0.0, false),
     };
     let cl = Consts::<L> {
-        a: level(&k, L::splati(cd)),
-        b: level(&k, L::splati((cd + 1).min(k.q))),
+        a: level::<L, S>(&k, L::splati(cd)),
+        b: level::<L, S>(&k, L::splati((cd + 1).min(k.q))),
         frac: L::splat(cfrac),
         two: L::mask(ctwo),
         derivs: matches!(lod, LodSrc::Derivs { .. }),
@@ -332,7 +360,7 @@ unsafe fn step<L: Lanes, S: Spec>(at: At, k: &K<L>, cl: &Consts<L>, cnt: &mut Co
         let (m2, _, _) = footprint2::<L>(k, dxu, dxv, dyu, dyv);
         let lambda = apply_lod::<L>(k, L::mul(L::splat(0.5), fast_log2::<L>(m2)));
         let (d, frac, two) = choose(k, lambda);
-        let a = level(k, d);
+        let a = level::<L, S>(k, d);
         let db = L::mini(L::addi(d, L::splati(1)), L::splati(k.q));
         batch::<L, S>(k, u, v, &a, &a, Some(db), frac, two, cnt)
     } else {
@@ -416,11 +444,11 @@ pub(crate) unsafe fn choose<L: Lanes>(k: &K<L>, lambda: L::F) -> (L::I, L::F, L:
 /// Level constants per lane: size max(1, n >> d) (checked against the
 /// texture's levels when the plan is made) and first texel.
 #[inline(always)]
-pub(crate) unsafe fn level<L: Lanes>(k: &K<L>, d: L::I) -> Lv<L> {
+pub(crate) unsafe fn level<L: Lanes, S: Spec>(k: &K<L>, d: L::I) -> Lv<L> {
     let one = L::splati(1);
     let w = L::maxi(L::srlv(k.w0, d), one);
     let h = L::maxi(L::srlv(k.h0, d), one);
-    let stride = if k.windowed { L::level_off(&k.sts, k.strides, d) } else { w };
+    let stride = if windowed::<L, S>(k) { L::level_off(&k.sts, k.strides, d) } else { w };
     Lv { w, h, wf: L::cvt(w), hf: L::cvt(h), off: L::level_off(&k.offs, k.offsets, d), stride }
 }
 
@@ -495,7 +523,7 @@ unsafe fn code16<L: Lanes, S: Spec>(k: &K<L>, code: L::I) -> L::F {
 unsafe fn texel<L: Lanes, S: Spec>(k: &K<L>, row: L::I, i: L::I, j: L::I, active: L::M) -> [L::F; 4] {
     let idx = L::addi(row, i);
     // A window texture: a texel outside the windows reads a wrong value, never outside storage.
-    let idx = if k.windowed { L::mini(L::maxi(idx, L::splati(0)), k.last_texel) } else { idx };
+    let idx = if windowed::<L, S>(k) { L::mini(L::maxi(idx, L::splati(0)), k.last_texel) } else { idx };
     let b = if k.border_on { L::lti(L::ori(i, j), L::splati(0)) } else { L::mask(false) };
     let m = L::andnot(active, b);
     if !L::any(m) {
@@ -588,7 +616,7 @@ unsafe fn grey_pair<L: Lanes, S: Spec>(
     let at = L::addi(row, i0);
     // A window texture: the word only where both texels are in its storage (a read outside
     // the windows is then each texel's own clamped fetch, as in `texel`, never past the data).
-    let side = if k.windowed {
+    let side = if windowed::<L, S>(k) {
         L::and(side, L::andnot(L::lti(at, k.last_texel), L::lti(at, L::splati(0))))
     } else {
         side
@@ -693,7 +721,7 @@ pub(crate) unsafe fn levels<L: Lanes, S: Spec>(
     let mut px = recon::<L, S>(k, la, u, v, fin);
     if L::any(two) {
         let lb = match db {
-            Some(d) => level(k, d),
+            Some(d) => level::<L, S>(k, d),
             None => *lb,
         };
         let pb = recon::<L, S>(k, &lb, u, v, two);

@@ -128,7 +128,7 @@ unsafe fn direct_setup<const F: u8, const D: u8, const A: bool, const C: usize>(
         profile: false,
     };
     let k = kernel::make_k::<Avx512, Sp<F, D, A, true, false, false>>(&plan);
-    let lv = kernel::level(&k, _mm512_setzero_si512());
+    let lv = kernel::level::<Avx512, Sp<F, D, A, true, false, false>>(&k, _mm512_setzero_si512());
     let mut pick = [0u8; 64];
     for (e, p) in pick.iter_mut().enumerate() {
         *p = ((e % c) * 16 + e / c) as u8;
