@@ -6,30 +6,23 @@ filter and backend, the median over rounds of each binary's median and its
 ratio to the first binary.
 
     cargo build --release -p parvo-core --example bench_sample   # once per build; copy each binary
-    python3 bench/ab_sample_bins.py old=/tmp/bin_old new=/tmp/bin_new [--rounds 7]
+    .venv/bin/python bench/ab_sample_bins.py old=/tmp/bin_old new=/tmp/bin_new [--rounds 7]
         [--filter nearest,bilinear,trilinear,aniso] [--threads 2] [--out FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import statistics
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import cpu_model  # noqa: E402
+
 ROW = re.compile(r"^(\S+(?: d=\S+)?)\s+(linear|srgb)\s+([\d.]+) /\s+[\d.]+\s+([\d.]+|-) /\s+\S+\s+([\d.]+|-) /")
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
 
 
 def main() -> None:
@@ -65,9 +58,11 @@ def main() -> None:
                      + " | ".join(f"{m / med[0]:.2f}" for m in med[1:]) + " |")
     text = "\n".join(lines) + "\n"
     print(text)
-    if a.out:
-        with open(a.out, "w") as f:
+    if a.out:  # whole or not at all
+        tmp = f"{a.out}.tmp.{os.getpid()}"
+        with open(tmp, "w") as f:
             f.write(text)
+        os.replace(tmp, a.out)
 
 
 if __name__ == "__main__":
